@@ -1,0 +1,226 @@
+"""Time stepping of the fly line: one two-point problem per step, on a schedule, with retries.
+
+Input is the rod tip's velocity in REP-103 (x forward, z up); output is the line state in
+REP-103 too. The paper frame (e1 down, e2 horizontal) is used only inside: the conversion
+happens here, at the edge of the core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from flycast_ros.core.model import F1, F2, KAPPA, THETA, V1, V2, LineModel, to_inertial, to_local
+from flycast_ros.core.rod_tip import RodTipMotion
+from flycast_ros.core.schedule import StepOutcome
+from flycast_ros.core.solvers.common import SolveResult
+from flycast_ros.core.time_scheme import GeneralizedTrapezoid, History, TimeDerivatives
+
+
+class SolverFailure(RuntimeError):
+    """A step could not be solved even after the allowed retries with smaller steps."""
+
+
+class BoundaryValueSolver(Protocol):
+    """The interface both solvers implement."""
+
+    name: str
+
+    def solve(
+        self, model: LineModel, td: TimeDerivatives, tip_velocity: np.ndarray, y_guess: np.ndarray
+    ) -> SolveResult: ...
+
+
+class Schedule(Protocol):
+    """The interface of the time-step schedules."""
+
+    def propose(self, t: float, rod_tip: RodTipMotion) -> float: ...
+
+    def accept(self, outcome: StepOutcome) -> bool: ...
+
+    def reset(self) -> None: ...
+
+
+def rep_to_paper(vec: np.ndarray) -> np.ndarray:
+    """REP-103 (x forward, z up) components [..., 2] to the paper's (e1 down, e2 backward)."""
+    return np.stack((-vec[..., 1], -vec[..., 0]), -1)
+
+
+def paper_to_rep(vec: np.ndarray) -> np.ndarray:
+    """The paper's (e1, e2) components [..., 2] to REP-103 (x, z); the map is its own inverse."""
+    return rep_to_paper(vec)
+
+
+def theta_from_direction(direction: np.ndarray) -> np.ndarray:
+    """Paper tangent angle theta (rad) of REP-103 unit tangents (tx, tz) [..., 2]."""
+    return np.arctan2(-direction[..., 1], direction[..., 0])
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """One accepted step: end time t (s), its size dt (s), Newton iterations of the accepted
+    solve, retries (failed or rejected attempts before it) and the predictor differences."""
+
+    t: float
+    dt: float
+    iterations: int
+    retries: int
+    theta_error: float
+    velocity_error: float
+
+
+@dataclass(frozen=True)
+class LineSnapshot:
+    """The line at one time, REP-103 (x forward, z up, origin at the rod tip's start), SI units.
+
+    s, x, z, tension, shear, curvature: [nn]. Curvature is d(phi)/ds with phi the tangent's
+    angle from +x toward +z; shear is the internal force along the normal obtained by
+    turning the tangent by +90 degrees from +x toward +z. Tension > 0, compression < 0.
+    tip_velocity, fly_velocity, rod_tip_force: [2] (x, z); rod_tip_force is the line's pull
+    on the rod tip (N).
+    """
+
+    t: float
+    s: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    tension: np.ndarray
+    shear: np.ndarray
+    curvature: np.ndarray
+    tip_velocity: np.ndarray
+    fly_velocity: np.ndarray
+    rod_tip_force: np.ndarray
+    dt: float
+    iterations: int
+
+
+class Simulator:
+    """Steps the line from an initial shape at rest, driven by a rod-tip motion."""
+
+    def __init__(
+        self,
+        model: LineModel,
+        solver: BoundaryValueSolver,
+        scheme: GeneralizedTrapezoid,
+        schedule: Schedule,
+        initial_theta: np.ndarray,
+        max_retries: int = 6,
+    ) -> None:
+        """``initial_theta`` [nn]: paper tangent angles of the line at rest at t = 0."""
+        self.model, self.solver, self.scheme, self.schedule = model, solver, scheme, schedule
+        self.max_retries = max_retries
+        self._initial_theta = np.asarray(initial_theta, dtype=float).copy()
+        self.reset()
+
+    def reset(self) -> None:
+        """Lay the line out again at rest, time 0, rod tip at the origin."""
+        theta = self._initial_theta
+        self.time = 0.0
+        self.history = History.at_rest(theta)
+        self.y = np.zeros((theta.shape[0], 6))
+        self.y[:, THETA] = theta
+        self.y[:, KAPPA] = np.gradient(theta, self.model.grid.s)
+        self.y[[0, -1], KAPPA] = 0.0
+        self.tip_position = np.zeros(2)  # paper frame
+        self._tip_velocity = np.zeros(2)  # paper frame, at self.time
+        self.last_dt, self.last_iterations = 0.0, 0
+        self.schedule.reset()
+
+    def _step_scheme(self) -> GeneralizedTrapezoid:
+        """The scheme of the next step: backward Euler (gamma = 1) for the first step from rest.
+
+        At rest the history holds zero accelerations, which is not the line's true initial
+        acceleration under gravity; gamma = 1 does not use the history's accelerations
+        (beta = 0), so the first step starts the scheme with rates accurate to O(dt) and the
+        trapezoidal rule (gamma = 0.5) keeps its second order.
+        """
+        return GeneralizedTrapezoid(1.0) if self.time == 0.0 else self.scheme
+
+    def step(self, rod_tip: RodTipMotion, t_max: float | None = None) -> StepReport:
+        """Take one step on the schedule, not past ``t_max`` (s); retried smaller on failure."""
+        dt = self.schedule.propose(self.time, rod_tip)
+        if t_max is not None:
+            dt = min(dt, t_max - self.time)
+        if dt <= 0.0:
+            raise ValueError(f"no time left to step: t={self.time}, t_max={t_max}")
+        for retries in range(self.max_retries + 1):
+            result, v_tip, theta_err, vel_err = self._attempt(rod_tip, dt)
+            if result.converged:
+                outcome = StepOutcome(dt, result.iterations, theta_err, vel_err)
+                if self.schedule.accept(outcome):
+                    self._commit(result.y, dt, v_tip, result.iterations)
+                    return StepReport(self.time, dt, result.iterations, retries, theta_err, vel_err)
+                dt = min(dt, self.schedule.propose(self.time, rod_tip))
+            else:
+                dt *= 0.5
+        raise SolverFailure(
+            f"step at t={self.time:.6f} s not solved after {self.max_retries} retries "
+            f"(last dt={dt:.3g} s, {result.notes.get('reason', 'not converged')})"
+        )
+
+    def advance_to(self, t_end: float, rod_tip: RodTipMotion) -> list[StepReport]:
+        """Step until ``t_end`` (s) exactly."""
+        reports = []
+        while self.time < t_end - 1e-12:
+            reports.append(self.step(rod_tip, t_end))
+        return reports
+
+    def _attempt(self, rod_tip: RodTipMotion, dt: float):
+        hist = self.history
+        td = self._step_scheme().derivatives(hist, dt)
+        v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
+        theta_pred, vel_pred = self._step_scheme().predict(hist, dt)
+        guess = self.y.copy()
+        guess[:, THETA] = theta_pred
+        guess[:, [V1, V2]] = to_local(theta_pred, vel_pred)
+        result = self.solver.solve(self.model, td, v_tip, guess)
+        if not (result.converged and np.all(np.isfinite(result.y))):
+            result.converged = False
+            return result, v_tip, np.inf, np.inf
+        y = result.y
+        vel = to_inertial(y[:, THETA], y[:, [V1, V2]])
+        theta_err = float(np.max(np.abs(y[:, THETA] - theta_pred)))
+        vel_err = float(np.max(np.linalg.norm(vel - vel_pred, axis=1)))
+        return result, v_tip, theta_err, vel_err
+
+    def _commit(self, y: np.ndarray, dt: float, v_tip: np.ndarray, iterations: int) -> None:
+        velocity = to_inertial(y[:, THETA], y[:, [V1, V2]])
+        self.history = self._step_scheme().advance(self.history, dt, y[:, THETA], velocity)
+        self.tip_position = self.tip_position + 0.5 * dt * (self._tip_velocity + v_tip)
+        self._tip_velocity = v_tip
+        self.y = y
+        self.time += dt
+        self.last_dt, self.last_iterations = dt, iterations
+
+    def positions(self) -> np.ndarray:
+        """Node positions [nn, 2] in the paper frame: X_{j+1} = X_j + ds a1(mean theta)."""
+        theta = self.y[:, THETA]
+        mid = 0.5 * (theta[1:] + theta[:-1])
+        steps = self.model.grid.ds * np.stack((np.sin(mid), -np.cos(mid)), -1)
+        return self.tip_position + np.vstack((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
+
+    def snapshot(self) -> LineSnapshot:
+        """The current line state in REP-103."""
+        y = self.y
+        theta = y[:, THETA]
+        pos = paper_to_rep(self.positions())
+        vel = paper_to_rep(to_inertial(theta[[0, -1]], y[[0, -1]][:, [V1, V2]]))
+        a1 = np.array([np.sin(theta[0]), -np.cos(theta[0])])
+        a2 = np.array([np.cos(theta[0]), np.sin(theta[0])])
+        force = paper_to_rep(y[0, F1] * a1 + y[0, F2] * a2)
+        return LineSnapshot(
+            t=self.time,
+            s=self.model.grid.s,
+            x=pos[:, 0],
+            z=pos[:, 1],
+            tension=y[:, F1].copy(),
+            shear=-y[:, F2],
+            curvature=-y[:, KAPPA],
+            tip_velocity=vel[0],
+            fly_velocity=vel[1],
+            rod_tip_force=force,
+            dt=self.last_dt,
+            iterations=self.last_iterations,
+        )

@@ -1,0 +1,104 @@
+"""Newmark-like time discretisation of the paper, eqs. (46)-(49).
+
+``dz/dt(t_n) = (z_n - z_{n-1}) / (gamma dt) - beta dz/dt(t_{n-1})``, ``beta = (1 - gamma) / gamma``:
+the generalised trapezoidal rule, applied to theta (giving theta_t), to theta_t (giving
+theta_tt) and to the inertial velocity (giving the inertial acceleration, eq. 49). Every
+discretised rate is affine in the current unknowns; :class:`TimeDerivatives` carries those
+affine maps to the model so that the model knows nothing of the scheme.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TimeDerivatives:
+    """Discretised time rates at the new time level, as affine functions of the unknowns.
+
+    With ``c = 1 / (gamma dt)`` (1/s):
+
+    - ``theta_t = c * theta + omega_const``                     omega_const: [nn], rad/s
+    - ``theta_tt = c**2 * theta + alpha_const``                 alpha_const: [nn], rad/s^2
+    - inertial acceleration ``= c * Xdot + accel_const``        accel_const: [nn, 2], m/s^2
+
+    where Xdot [nn, 2] is the inertial velocity (paper frame e1 down, e2 horizontal).
+    """
+
+    c: float
+    omega_const: np.ndarray
+    alpha_const: np.ndarray
+    accel_const: np.ndarray
+
+
+@dataclass
+class History:
+    """What the scheme keeps from the previous time level, per node (arrays [nn] or [nn, 2])."""
+
+    theta: np.ndarray  # rad
+    theta_t: np.ndarray  # rad/s
+    theta_tt: np.ndarray  # rad/s^2
+    velocity: np.ndarray  # inertial velocity Xdot, [nn, 2], m/s
+    acceleration: np.ndarray  # inertial acceleration Xddot, [nn, 2], m/s^2
+
+    @classmethod
+    def at_rest(cls, theta: np.ndarray) -> History:
+        """A line at rest with tangent angle ``theta`` [nn] (eqs. 32-35)."""
+        n = theta.shape[0]
+        return cls(theta.copy(), np.zeros(n), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2)))
+
+    def copy(self) -> History:
+        """An independent copy (a rejected step must not touch the history)."""
+        return History(
+            self.theta.copy(),
+            self.theta_t.copy(),
+            self.theta_tt.copy(),
+            self.velocity.copy(),
+            self.acceleration.copy(),
+        )
+
+
+@dataclass(frozen=True)
+class GeneralizedTrapezoid:
+    """The scheme (46)-(47) with ``gamma``: 0.5 trapezoidal, 1 backward Euler, 0.6 the paper's."""
+
+    gamma: float = 0.6
+
+    @property
+    def beta(self) -> float:
+        """Eq. (47)."""
+        return (1.0 - self.gamma) / self.gamma
+
+    def derivatives(self, history: History, dt: float) -> TimeDerivatives:
+        """The affine maps of the discretised rates, for a step of ``dt`` s from ``history``."""
+        c, beta = 1.0 / (self.gamma * dt), self.beta
+        omega_const = -c * history.theta - beta * history.theta_t
+        alpha_const = -c * c * history.theta - c * (1.0 + beta) * history.theta_t
+        alpha_const -= beta * history.theta_tt
+        accel_const = -c * history.velocity - beta * history.acceleration
+        return TimeDerivatives(c, omega_const, alpha_const, accel_const)
+
+    def advance(
+        self, history: History, dt: float, theta: np.ndarray, velocity: np.ndarray
+    ) -> History:
+        """History at the new level: converged ``theta`` [nn], inertial ``velocity`` [nn, 2]."""
+        td = self.derivatives(history, dt)
+        return History(
+            theta=theta.copy(),
+            theta_t=td.c * theta + td.omega_const,
+            theta_tt=td.c**2 * theta + td.alpha_const,
+            velocity=velocity.copy(),
+            acceleration=td.c * velocity + td.accel_const,
+        )
+
+    def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Taylor predictor of theta [nn] and inertial velocity [nn, 2] after ``dt``.
+
+        Used as Newton's first guess and, compared with the converged step, as the
+        local error estimate of the adaptive schedule.
+        """
+        theta = history.theta + dt * history.theta_t + 0.5 * dt * dt * history.theta_tt
+        velocity = history.velocity + dt * history.acceleration
+        return theta, velocity

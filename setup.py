@@ -1,0 +1,47 @@
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "flycast_ros"
+
+
+def _tree_data_files(src_root, dest_root):
+    """(dest_dir, [files]) pairs for every file under src_root, keeping sub-folders."""
+    entries = {}
+    for path in glob(os.path.join(src_root, "**", "*"), recursive=True):
+        if os.path.isfile(path):
+            rel_dir = os.path.relpath(os.path.dirname(path), src_root)
+            dest = dest_root if rel_dir == "." else os.path.join(dest_root, rel_dir)
+            entries.setdefault(dest, []).append(path)
+    return sorted((dest, sorted(files)) for dest, files in entries.items())
+
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/msg_configs", sorted(glob("msg_configs/*.yaml"))),
+        *_tree_data_files("bags", "share/" + package_name + "/bags"),
+    ],
+    install_requires=["numpy", "scipy", "PyYAML"],
+    python_requires=">=3.10",
+    zip_safe=True,
+    maintainer="flycast_ros developers",
+    maintainer_email="flycast@example.com",
+    description=(
+        "Real-time fly line casting simulator (Gatti-Bono & Perkins 2002 elastica) for ROS 2"
+    ),
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "flycast_sim = flycast_ros.cli.sim:main",
+            "flycast_node = flycast_ros.ros.node:main",
+            "flycast_play = flycast_ros.ros.play:main",
+            "flycast_bag = flycast_ros.ros.bag:main",
+        ],
+    },
+)

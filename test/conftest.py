@@ -1,0 +1,42 @@
+"""Shared helpers of the test suite."""
+
+import numpy as np
+
+from flycast_ros.core.model import KAPPA, THETA, V1, V2, to_inertial
+from flycast_ros.core.simulation import Simulator
+
+
+class ConstantJerk:
+    """Rod tip moving along +x with v = j t^2 / 2 (m/s), a test motion with known acceleration."""
+
+    def __init__(self, jerk: float) -> None:
+        self.jerk = jerk
+
+    def velocity(self, t: float) -> np.ndarray:
+        return np.array([0.5 * self.jerk * t * t, 0.0])
+
+
+def trapezoid_weights(n: int, h: float) -> np.ndarray:
+    """Weights [n] of the trapezoidal rule on n nodes spaced h."""
+    w = np.full(n, h)
+    w[[0, -1]] *= 0.5
+    return w
+
+
+def mechanical_energy(sim: Simulator) -> float:
+    """Kinetic (translation + rotation) + bending + gravity energy of line and fly, J.
+
+    Trapezoidal quadrature over the nodes; gravity along +e1 (the paper's e1 points down).
+    """
+    grid, y = sim.model.grid, sim.y
+    g = sim.model.environment.g_effective
+    w = trapezoid_weights(grid.s.size, grid.ds)
+    vel = to_inertial(y[:, THETA], y[:, [V1, V2]])
+    pos = sim.positions()
+    m_fly = sim.model.fly.mass
+    energy = 0.5 * np.sum(w * grid.mass_per_length * np.sum(vel**2, axis=1))
+    energy += 0.5 * np.sum(w * grid.rotary_inertia * sim.history.theta_t**2)
+    energy += 0.5 * np.sum(w * grid.bending_stiffness * y[:, KAPPA] ** 2)
+    energy -= g * np.sum(w * grid.mass_per_length * pos[:, 0])
+    energy += 0.5 * m_fly * np.sum(vel[-1] ** 2) - m_fly * g * pos[-1, 0]
+    return float(energy)

@@ -1,0 +1,92 @@
+"""Scenario files: defaults, overrides, and errors that name the key."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flycast_ros.config.scenario import (
+    ScenarioError,
+    build_simulator,
+    initial_theta,
+    load_scenario,
+    load_scenario_dict,
+    parse_override,
+)
+
+CONFIGS = Path(__file__).resolve().parents[1] / "msg_configs"
+
+
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_scenario_loads(path):
+    if path.name == "node.yaml":
+        pytest.skip("ROS parameter file, not a scenario")
+    scenario = load_scenario(path)
+    sim = build_simulator(scenario)
+    assert sim.model.grid.length == pytest.approx(scenario.get("line.length"))
+
+
+@pytest.mark.parametrize(
+    ("data", "key"),
+    [
+        ({"solver": {"dss": 0.1}}, "solver.dss"),
+        ({"line": {"length": -1.0}}, "line.length"),
+        ({"line": {"preset": None, "sections": [[1.0, 0.0, 1e-3]]}}, "line.sections[0].d_front"),
+        ({"solver": {"ds": 6.0}}, "solver.ds"),
+        ({"solver": {"method": "magic"}}, "solver.method"),
+        ({"schedule": {"type": "sometimes"}}, "schedule.type"),
+        ({"environment": {"drag": "yes"}}, "environment.drag"),
+        ({"line": {"length": 40.0}}, "line.length"),
+        ({"rod_tip": {"type": "samples", "csv": "missing.csv"}}, "rod_tip.csv"),
+        ({"duration": float("nan")}, "duration"),
+        ({"initial": {"shape": "polyline", "points": [[0, 0]]}}, "initial.points"),
+    ],
+)
+def test_bad_scenarios_fail_naming_the_key(data, key):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario_dict(data)
+    assert str(err.value).startswith(key + ":")
+
+
+def test_unreadable_file_is_a_scenario_error(tmp_path):
+    with pytest.raises(ScenarioError, match="cannot be read"):
+        load_scenario(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("line: [unclosed")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(bad)
+
+
+def test_overrides_reach_the_model():
+    key, value = parse_override("solver.ds=0.05")
+    assert (key, value) == ("solver.ds", 0.05)
+    scenario = load_scenario(CONFIGS / "benchmark.yaml", {key: value, "fly.enabled": False})
+    sim = build_simulator(scenario)
+    assert sim.model.grid.ds == pytest.approx(0.05)
+    assert sim.model.fly.mass == 0.0
+
+
+def test_samples_csv_is_read_relative_to_the_scenario(tmp_path):
+    (tmp_path / "tip.csv").write_text("t,vx,vz\n0,0,0\n0.1,1.0,0\n0.2,2.0,-1.0\n")
+    (tmp_path / "cast.yaml").write_text("rod_tip: {type: samples, csv: tip.csv}\n")
+    tip = load_scenario(tmp_path / "cast.yaml").rod_tip
+    np.testing.assert_allclose(tip.velocity(0.15), [1.5, -0.5])
+    np.testing.assert_allclose(tip.velocity(0.3), [0.0, 0.0])  # held still after the samples
+
+
+def test_polyline_initial_shape_is_resampled_to_the_line_length():
+    scenario = load_scenario_dict(
+        {
+            "line": {"length": 2.0},
+            "initial": {"shape": "polyline", "points": [[0, 0], [-1, 0], [-1, -1]]},
+        }
+    )
+    sim = build_simulator(scenario)
+    snap = sim.snapshot()
+    # an L: half the line goes back along -x, half hangs down; lengths stretched from 2 m to 2 m
+    assert snap.x[-1] == pytest.approx(-1.0, abs=0.02)
+    assert snap.z[-1] == pytest.approx(-1.0, abs=0.02)
+    seg = np.hypot(np.diff(snap.x), np.diff(snap.z))
+    np.testing.assert_allclose(seg, sim.model.grid.ds)
+    theta = initial_theta(scenario, sim.model.grid.s)
+    assert np.cos(theta[0]) == pytest.approx(-1.0)  # a1 = +e2: along -x in REP-103
