@@ -57,11 +57,10 @@ DEFAULTS: dict[str, Any] = {
         "type": "stroke",  # stroke | still | samples
         "peak_speed": 30.0,
         "stroke_time": 0.5,
-        "exponent": 3.0,
-        "stop_time": 0.08,
+        "exponent": 8.0,
+        "stop_time": 0.2,
         "dip_angle_deg": 10.0,
-        "dip": "rounded",  # rounded | linear
-        "stop_profile": "cosine",  # cosine | linear
+        "dip_turn_fraction": 1.0,  # 1: rounded dip (path 2); small: nearly linear dip (path 1)
         "csv": None,  # file of t, vx, vz (m/s) for type: samples; relative to the scenario file
     },
     "solver": {
@@ -91,14 +90,13 @@ CHOICES = {
     "line.preset": (None, *PRESETS),
     "initial.shape": ("straight", "polyline"),
     "rod_tip.type": ("stroke", "still", "samples"),
-    "rod_tip.dip": ("rounded", "linear"),
-    "rod_tip.stop_profile": ("cosine", "linear"),
     "solver.method": ("banded", "shooting"),
     "schedule.type": ("fixed", "paper", "adaptive"),
 }
 POSITIVE = {
     "duration", "line.length", "line.youngs_modulus", "line.density", "rod_tip.stroke_time",
-    "rod_tip.stop_time", "rod_tip.exponent", "solver.ds", "solver.tolerance",
+    "rod_tip.stop_time", "rod_tip.exponent", "rod_tip.dip_turn_fraction", "solver.ds",
+    "solver.tolerance",
     "solver.max_iterations", "solver.suppression_spacing", "schedule.dt", "schedule.dt_coarse",
     "schedule.dt_fine", "schedule.a", "schedule.theta_tolerance",
     "schedule.velocity_tolerance", "schedule.max_tip_dv", "output.interval",
@@ -308,8 +306,7 @@ def _rod_tip(values: dict, base_dir: Path) -> RodTipMotion:
         exponent=float(tip["exponent"]),
         stop_time=float(tip["stop_time"]),
         dip_angle_deg=float(tip["dip_angle_deg"]),
-        dip=tip["dip"],
-        stop_profile=tip["stop_profile"],
+        dip_turn_fraction=float(tip["dip_turn_fraction"]),
     )
 
 

@@ -3,21 +3,22 @@
 The paper's rod-tip path was estimated from video and is not tabulated (section 4.3). The
 parametric stroke here has the features it describes: from rest, a straight horizontal
 stroke whose speed rises smoothly to ``peak_speed`` at ``stroke_time``, then an abrupt stop
-in ``stop_time`` during which the tip dips below horizontal, then the tip held still.
+in ``stop_time`` (the paper's phase 2, about 0.5 to 0.7 s) during which the tip dips below
+horizontal, then the tip held still. Velocity and acceleration are continuous: a jump in
+the acceleration would make the scheme's discrete acceleration ring (factor -beta a step).
 
-Speed (m/s), with tau = (t - stroke_time) / stop_time:
+Speed (m/s), with x = t / stroke_time and tau = (t - stroke_time) / stop_time:
 
-- stroke, 0 <= t <= stroke_time:  u = peak_speed (t / stroke_time)^n   (n = ``exponent``;
-  tip travel in the stroke = peak_speed * stroke_time / (n + 1))
-- stop, 0 <= tau <= 1:  u = peak_speed (1 + cos(pi tau)) / 2  (``stop_profile: cosine``)
-  or u = peak_speed (1 - tau)  (``stop_profile: linear``)
+- stroke, 0 <= x <= 1: u = peak_speed x^n ((n + 1) - n x), n = ``exponent``; zero
+  acceleration at both ends, tip travel in the stroke = 2 peak_speed stroke_time / (n + 2);
+- stop, 0 <= tau <= 1: u = peak_speed (1 + cos(pi tau)) / 2;
 - held: u = 0.
 
-Direction: horizontal forward in the stroke; during the stop the velocity points
-``phi`` below horizontal, (vx, vz) = u (cos phi, -sin phi), with
-
-- ``dip: linear``  phi = dip_angle (the path kinks down into a straight dip: path 1),
-- ``dip: rounded`` phi = dip_angle * tau (the path bends down smoothly: path 2).
+Direction: horizontal forward in the stroke; in the stop the velocity points phi below
+horizontal, (vx, vz) = u (cos phi, -sin phi), with phi = dip_angle S(min(1, tau / f)),
+S(q) = 3 q^2 - 2 q^3, f = ``dip_turn_fraction``. A small f turns the tip down early and then
+keeps a straight dip (the paper's path 1, "nearly linear"); f = 1 turns it down gradually
+through the whole stop (path 2, "rounded").
 """
 
 from __future__ import annotations
@@ -59,11 +60,10 @@ class Stroke(_Integrated):
 
     peak_speed: float = 30.0  # m/s
     stroke_time: float = 0.5  # s
-    exponent: float = 3.0
-    stop_time: float = 0.08  # s
+    exponent: float = 8.0
+    stop_time: float = 0.2  # s
     dip_angle_deg: float = 10.0
-    dip: str = "rounded"  # or "linear"
-    stop_profile: str = "cosine"  # or "linear"
+    dip_turn_fraction: float = 1.0
 
     def __post_init__(self) -> None:
         self._build_position(self.stroke_time + self.stop_time)
@@ -73,22 +73,24 @@ class Stroke(_Integrated):
         if t <= 0.0:
             return 0.0
         if t <= self.stroke_time:
-            return self.peak_speed * (t / self.stroke_time) ** self.exponent
+            x, n = t / self.stroke_time, self.exponent
+            return self.peak_speed * x**n * ((n + 1) - n * x)
         tau = (t - self.stroke_time) / self.stop_time
         if tau >= 1.0:
             return 0.0
-        if self.stop_profile == "linear":
-            return self.peak_speed * (1.0 - tau)
         return self.peak_speed * 0.5 * (1.0 + np.cos(np.pi * tau))
+
+    def dip(self, t: float) -> float:
+        """Angle of the velocity below horizontal, rad."""
+        if t <= self.stroke_time:
+            return 0.0
+        q = min(1.0, (t - self.stroke_time) / (self.stop_time * self.dip_turn_fraction))
+        return np.radians(self.dip_angle_deg) * (3 * q * q - 2 * q**3)
 
     def velocity(self, t: float) -> np.ndarray:
         """[vx, vz] m/s."""
-        u = self.speed(t)
-        if t <= self.stroke_time:
-            return np.array([u, 0.0])
-        tau = min(1.0, (t - self.stroke_time) / self.stop_time)
-        phi = np.radians(self.dip_angle_deg) * (tau if self.dip == "rounded" else 1.0)
-        return u * np.array([np.cos(phi), -np.sin(phi)])
+        phi = self.dip(t)
+        return self.speed(t) * np.array([np.cos(phi), -np.sin(phi)])
 
 
 @dataclass

@@ -1,0 +1,1 @@
+"""Analysis of recorded casts (numpy only): the paper's claims as measurable features."""

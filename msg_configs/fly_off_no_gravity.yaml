@@ -1,0 +1,6 @@
+# Figures 10(a), 11, 12: the benchmark cast without a fly (free end), gravity off.
+name: fly_off_no_gravity
+duration: 1.13
+environment: {gravity: false}
+fly: {enabled: false}
+solver: {method: banded, ds: 0.01, gamma: 0.6}

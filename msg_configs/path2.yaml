@@ -1,0 +1,8 @@
+# Path 2 of Figure 13: the benchmark cast's rounded dip, the tip turning down gradually
+# through the whole stop to 10 deg below horizontal (0.13 m drop).
+name: path2
+duration: 1.13
+rod_tip: {type: stroke, peak_speed: 30.0, stroke_time: 0.5, exponent: 8.0, stop_time: 0.2,
+          dip_angle_deg: 10.0, dip_turn_fraction: 1.0}
+solver: {method: banded, ds: 0.01, gamma: 0.6}
+schedule: {type: adaptive}
