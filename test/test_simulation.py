@@ -58,8 +58,8 @@ def test_reset_lays_the_line_out_again():
     sc = load_scenario_dict({"solver": {"ds": 0.1}})
     sim = build_simulator(sc)
     start = sim.snapshot()
-    sim.advance_to(0.3, sc.rod_tip)
-    assert sim.snapshot().x[0] > 0.1
+    sim.advance_to(0.5, sc.rod_tip)
+    assert sim.snapshot().x[0] > 1.0  # the stroke carries the rod tip 3 m by 0.5 s
     sim.reset()
     again = sim.snapshot()
     assert sim.time == 0.0

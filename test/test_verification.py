@@ -186,6 +186,10 @@ def test_convergence_in_ds_is_second_order():
 
 @pytest.mark.parametrize(("gamma", "nominal"), [(0.6, 1.0), (0.5, 2.0)])
 def test_convergence_in_dt_has_the_schemes_order(gamma, nominal):
-    """gamma = 0.6 is first order, gamma = 0.5 second; observed order within 0.35 of it."""
-    order = _observed_order([_fly_and_tip(0.02, dt, gamma) for dt in (4e-3, 2e-3, 1e-3)])
+    """gamma = 0.6 is first order, gamma = 0.5 second; observed order within 0.35 of it.
+
+    The steps resolve the stroke's acceleration, which rises over ~0.1 s before 0.4 s; at
+    dt = 4e-3 s the gamma = 0.5 run is still pre-asymptotic (observed order 2.5 in z).
+    """
+    order = _observed_order([_fly_and_tip(0.02, dt, gamma) for dt in (2e-3, 1e-3, 5e-4)])
     assert np.all(np.abs(order - nominal) < 0.35), order
