@@ -19,6 +19,12 @@ from flycast_ros.core.time_scheme import TimeDerivatives
 
 V1, V2, THETA, KAPPA, F1, F2 = range(6)
 N_UNKNOWNS = 6
+# (row, column) of the entries of dF/dy that can be non-zero (LineModel.rhs).
+JACOBIAN_PATTERN = (
+    (V1, V2), (V1, KAPPA), (V2, V1), (V2, THETA), (V2, KAPPA), (THETA, KAPPA),
+    (KAPPA, THETA), (KAPPA, KAPPA), (KAPPA, F2), (F1, V1), (F1, THETA), (F1, KAPPA),
+    (F1, F2), (F2, V2), (F2, THETA), (F2, KAPPA), (F2, F1),
+)  # fmt: skip
 
 
 def rotation(theta: np.ndarray) -> np.ndarray:
@@ -58,6 +64,10 @@ class LineModel:
         object.__setattr__(self, "_k_n", 0.5 * rho_air * g.diameter * self.material.drag_normal)
         object.__setattr__(self, "_weight", g.mass_per_length * self.environment.g_effective)
         object.__setattr__(self, "_gamma_fly", self.fly.gamma(rho_air))
+        # Constant Jacobian entries of (24), computed once.
+        ej = g.bending_stiffness
+        object.__setattr__(self, "_minus_inv_ej", -1.0 / ej)
+        object.__setattr__(self, "_minus_ejs_over_ej", -g.bending_stiffness_ds / ej)
 
     @property
     def n_nodes(self) -> int:
@@ -68,49 +78,86 @@ class LineModel:
         """dy/ds = F(y) of eqs. (21)-(26) at every node, and its Jacobian dF/dy.
 
         y: [nn, 6]. Returns F [nn, 6] and, if ``jacobian``, J [nn, 6, 6] with
-        ``J[j, i, k] = dF_i / dy_k`` at node j.
+        ``J[j, i, k] = dF_i / dy_k`` at node j. Both are new arrays on every call.
+        """
+        F = np.empty_like(y)
+        if not jacobian:
+            self.rhs_into(y, td, F)
+            return F
+        J = np.zeros(y.shape + (N_UNKNOWNS,))
+        self.rhs_into(y, td, F, J)
+        return F, J
+
+    def rhs_into(
+        self, y: np.ndarray, td: TimeDerivatives, F: np.ndarray, J: np.ndarray | None = None
+    ) -> None:
+        """:meth:`rhs` written into caller-owned buffers: F [nn, 6] and, if given, J [nn, 6, 6].
+
+        Only the structurally non-zero entries of J are written (17 per node, listed in
+        :data:`JACOBIAN_PATTERN`); the caller keeps the others at zero, so a buffer zeroed once
+        can be reused from call to call. The arithmetic is that of the equations below,
+        operation for operation, so the results do not depend on which entry point is used.
         """
         g = self.grid
         v1, v2, theta, kappa, f1, f2 = y.T
         sin, cos = np.sin(theta), np.cos(theta)
         c = td.c
-        omega = c * theta + td.omega_const  # theta_t
-        alpha = c * c * theta + td.alpha_const  # theta_tt
         # Local components of the history part of the inertial acceleration, L @ accel_const.
         q1, q2 = td.accel_const[:, 0], td.accel_const[:, 1]
-        p1, p2 = sin * q1 - cos * q2, cos * q1 + sin * q2
-        acc1, acc2 = c * v1 + p1, c * v2 + p2  # = dv1/dt - th_t v2, dv2/dt + th_t v1 (49)
+        p1 = sin * q1
+        p1 -= cos * q2
+        p2 = cos * q1
+        p2 += sin * q2
         mu, ej = g.mass_per_length, g.bending_stiffness
         w = self._weight
-        F = np.empty_like(y)
-        F[:, V1] = kappa * v2  # (21)
-        F[:, V2] = -kappa * v1 + omega  # (22)
+        abs1, abs2 = np.abs(v1), np.abs(v2)
+        np.multiply(kappa, v2, out=F[:, V1])  # (21)
+        np.multiply(-kappa, v1, out=F[:, V2])  # (22): -kappa v1 + theta_t
+        F[:, V2] += c * theta + td.omega_const
         F[:, THETA] = kappa  # (23)
-        F[:, KAPPA] = (-f2 - g.bending_stiffness_ds * kappa + g.rotary_inertia * alpha) / ej  # (24)
-        # (25), (26) with F1 = h1 + rho g A sin(theta), F2 = h2 + rho g A cos(theta) (28-31)
-        F[:, F1] = kappa * f2 + self._k_t * v1 * np.abs(v1) - w * sin + mu * acc1
-        F[:, F2] = -kappa * f1 + self._k_n * v2 * np.abs(v2) - w * cos + mu * acc2
-        if not jacobian:
-            return F
-        J = np.zeros(y.shape + (N_UNKNOWNS,))
+        # (24): (-f2 - EJ' kappa + I theta_tt) / EJ, theta_tt = c^2 theta + alpha_const
+        tmp = -f2 - g.bending_stiffness_ds * kappa
+        tmp += g.rotary_inertia * (c * c * theta + td.alpha_const)
+        np.divide(tmp, ej, out=F[:, KAPPA])
+        # (25), (26) with F1 = h1 + rho g A sin(theta), F2 = h2 + rho g A cos(theta) (28-31);
+        # mu acc1 = mu (c v1 + p1) = dv1/dt - th_t v2, mu acc2 likewise (49)
+        out = F[:, F1]
+        np.multiply(kappa, f2, out=out)
+        out += self._k_t * v1 * abs1
+        out -= w * sin
+        out += mu * (c * v1 + p1)
+        out = F[:, F2]
+        np.multiply(-kappa, f1, out=out)
+        out += self._k_n * v2 * abs2
+        out -= w * cos
+        out += mu * (c * v2 + p2)
+        if J is None:
+            return
         J[:, V1, V2] = kappa
         J[:, V1, KAPPA] = v2
-        J[:, V2, V1] = -kappa
+        np.negative(kappa, out=J[:, V2, V1])
         J[:, V2, THETA] = c
-        J[:, V2, KAPPA] = -v1
+        np.negative(v1, out=J[:, V2, KAPPA])
         J[:, THETA, KAPPA] = 1.0
-        J[:, KAPPA, THETA] = g.rotary_inertia * c * c / ej
-        J[:, KAPPA, KAPPA] = -g.bending_stiffness_ds / ej
-        J[:, KAPPA, F2] = -1.0 / ej
-        J[:, F1, V1] = 2 * self._k_t * np.abs(v1) + mu * c
-        J[:, F1, THETA] = -w * cos + mu * p2
+        np.divide(g.rotary_inertia * c * c, ej, out=J[:, KAPPA, THETA])
+        J[:, KAPPA, KAPPA] = self._minus_ejs_over_ej
+        J[:, KAPPA, F2] = self._minus_inv_ej
+        out = J[:, F1, V1]
+        np.multiply(2 * self._k_t, abs1, out=out)
+        out += mu * c
+        out = J[:, F1, THETA]
+        np.multiply(-w, cos, out=out)
+        out += mu * p2
         J[:, F1, KAPPA] = f2
         J[:, F1, F2] = kappa
-        J[:, F2, V2] = 2 * self._k_n * np.abs(v2) + mu * c
-        J[:, F2, THETA] = w * sin - mu * p1
-        J[:, F2, KAPPA] = -f1
-        J[:, F2, F1] = -kappa
-        return F, J
+        out = J[:, F2, V2]
+        np.multiply(2 * self._k_n, abs2, out=out)
+        out += mu * c
+        out = J[:, F2, THETA]
+        np.multiply(w, sin, out=out)
+        out -= mu * p1
+        np.negative(f1, out=J[:, F2, KAPPA])
+        np.negative(kappa, out=J[:, F2, F1])
 
     def rod_tip_condition(self, y0: np.ndarray, tip_velocity: np.ndarray):
         """Residual [3] and Jacobian [3, 6] of the hinged rod tip, eqs. (36)-(38).

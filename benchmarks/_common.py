@@ -1,0 +1,40 @@
+"""Shared helpers of the benchmark scripts: one-core setup, machine line, markdown output."""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"  # before numpy is imported anywhere: measure on one core
+
+import platform  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+BENCHMARK = ROOT / "msg_configs" / "benchmark.yaml"
+
+
+def machine() -> str:
+    """One line naming the machine and the thread setting."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (
+        f"{cpu}, {os.cpu_count()} logical CPUs, one core used "
+        "(OMP_NUM_THREADS=OPENBLAS_NUM_THREADS=1 set before numpy is imported), "
+        f"Python {platform.python_version()}"
+    )
+
+
+def write(name: str, title: str, text: str) -> Path:
+    """Write ``text`` under a title to benchmarks/results/``name`` and return the path."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path = RESULTS / name
+    path.write_text(f"# {title}\n\n{text}")
+    return path

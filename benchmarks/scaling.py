@@ -1,0 +1,117 @@
+"""Cost of one Newton iteration and one step of the banded solver against the node count.
+
+    .venv/bin/python benchmarks/scaling.py [--nodes 200 400 ... 3000] [--at 0.705] [--repeat 20]
+
+For each node count the benchmark cast is run once up to ``--at`` (just after the stop, the
+line's hardest phase), the next step's inputs (time rates, rod-tip velocity, predictor
+guess, step size) are frozen, and that one step is solved ``--repeat`` times from the same
+inputs. Time per step is the best of the repeats; time per iteration is that divided by the
+step's Newton iterations. A power law t = a nn^b is fitted by least squares in log-log.
+Writes benchmarks/results/scaling.md.
+"""
+
+from __future__ import annotations
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import _common  # noqa: F401  (one core, before numpy)
+import numpy as np  # noqa: E402
+
+from flycast_ros.config.scenario import build_simulator, load_scenario  # noqa: E402
+from flycast_ros.core.model import THETA, V1, V2, to_local  # noqa: E402
+from flycast_ros.core.simulation import rep_to_paper  # noqa: E402
+
+
+def frozen_step(nn: int, at: float, solver: str):
+    """The simulator after the cast's steps up to ``at`` and the inputs of its next step."""
+    length = 5.0
+    scenario = load_scenario(
+        _common.BENCHMARK, {"solver.ds": length / (nn - 1), "solver.method": solver}
+    )
+    sim = build_simulator(scenario)
+    sim.advance_to(at, scenario.rod_tip)
+    dt = sim.schedule.propose(sim.time, scenario.rod_tip)
+    scheme = sim._step_scheme()
+    td = scheme.derivatives(sim.history, dt)
+    v_tip = rep_to_paper(np.asarray(scenario.rod_tip.velocity(sim.time + dt), dtype=float))
+    theta, vel = scheme.predict(sim.history, dt)
+    guess = sim.y.copy()
+    guess[:, THETA] = theta
+    guess[:, [V1, V2]] = to_local(theta, vel)
+    return sim, td, v_tip, guess, dt
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--nodes", type=int, nargs="+", default=[200, 300, 500, 750, 1000, 1500, 2000, 3000]
+    )
+    parser.add_argument("--at", type=float, default=0.705, help="time of the frozen step, s")
+    parser.add_argument("--repeat", type=int, default=20)
+    parser.add_argument("--solver", default="banded", choices=("banded", "shooting"))
+    args = parser.parse_args()
+    rows = []
+    for nn in args.nodes:
+        sim, td, v_tip, guess, dt = frozen_step(nn, args.at, args.solver)
+        solver, model = sim.solver, sim.model
+        result = solver.solve(model, td, v_tip, guess)  # warm-up, and the iteration count
+        walls, cpus = [], []
+        for _ in range(args.repeat):
+            t0, c0 = time.perf_counter(), time.process_time()
+            solver.solve(model, td, v_tip, guess)
+            walls.append(time.perf_counter() - t0)
+            cpus.append(time.process_time() - c0)
+        its = result.iterations
+        wall, cpu = min(walls), min(cpus)
+        rows.append((model.n_nodes, sim.time, dt, its, result.converged, wall, cpu))
+        print(
+            f"nn={model.n_nodes}: t={sim.time:.4f} s dt={dt:.2e} s, {its} iterations, "
+            f"{1e3 * wall:.3f} ms/step, {1e3 * wall / its:.3f} ms/iteration (wall, best of "
+            f"{args.repeat}); median {1e3 * np.median(walls):.3f} ms/step",
+            flush=True,
+        )
+    nn = np.array([r[0] for r in rows], dtype=float)
+    step = np.array([r[5] for r in rows])
+    per_it = step / np.array([r[3] for r in rows])
+    cpu_it = np.array([r[6] for r in rows]) / np.array([r[3] for r in rows])
+    fits = {
+        name: np.polyfit(np.log(nn), np.log(v), 1)
+        for name, v in (("step", step), ("iteration", per_it), ("iteration_cpu", cpu_it))
+    }
+    lines = [
+        f"Solver: {args.solver}. {_common.machine()}.",
+        "",
+        f"One step just after the stop (the cast run up to t = {args.at} s at each node "
+        f"count, then the next step solved {args.repeat} times from the same inputs; "
+        "best time of the repeats).",
+        "",
+        "| nodes | t (s) | dt (s) | iterations | ms / step (wall) | ms / iteration (wall) | "
+        "ms / iteration (cpu) | us / iteration / node |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (n_, t, dt, its, conv, wall, cpu), pi in zip(rows, per_it, strict=True):
+        lines.append(
+            f"| {n_} | {t:.4f} | {dt:.2e} | {its}{'' if conv else ' (not converged)'} | "
+            f"{1e3 * wall:.3f} | {1e3 * pi:.3f} | {1e3 * cpu / its:.3f} | {1e6 * pi / n_:.3f} |"
+        )
+    lines += [
+        "",
+        "Power-law fit t = a nn^b (least squares in log-log, over "
+        f"{int(nn.min())}..{int(nn.max())} nodes):",
+        "",
+        "| quantity | exponent b | a (s) |",
+        "|---|---|---|",
+    ]
+    for name, (b, loga) in fits.items():
+        lines.append(
+            f"| time per {name.replace('_cpu', ' (cpu)')} | {b:.3f} | {np.exp(loga):.3e} |"
+        )
+    table = "\n".join(lines) + "\n"
+    print(table)
+    path = _common.write("scaling.md", "Banded solver: cost against node count", table)
+    print(f"-> {path}")
+
+
+if __name__ == "__main__":
+    main()
