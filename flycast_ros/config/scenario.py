@@ -67,7 +67,7 @@ DEFAULTS: dict[str, Any] = {
         "method": "banded",  # banded | shooting
         "ds": 0.01,  # m
         "gamma": 0.6,
-        "tolerance": 1e-6,
+        "tolerance": 1e-4,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
         "max_retries": 6,
         "suppression_spacing": 0.05,  # m, shooting only

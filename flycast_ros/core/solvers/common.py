@@ -19,7 +19,9 @@ DEFAULT_FLOORS = (0.01, 1e-3, 0.1, 1e-3)
 class NewtonSettings:
     """Stopping rule and budget of the nonlinear iteration."""
 
-    tolerance: float = 1e-6  # the paper's De (66) is 0.05; Newton makes a tight value cheap
+    # The paper's De (66) is 0.05; 1e-4 moves the benchmark line by < 1e-7 m against 1e-6 and
+    # saves 12 % of the iterations, 0.05 moves it by 1.2 cm (benchmarks/results/tolerance_study.md)
+    tolerance: float = 1e-4
     max_iterations: int = 12
     floors: tuple[float, float, float, float] = DEFAULT_FLOORS
 
