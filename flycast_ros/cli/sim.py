@@ -1,9 +1,12 @@
-"""``flycast_sim SCENARIO.yaml --out result.npz [--set key=value ...]``: one cast, offline."""
+"""``flycast_sim SCENARIO.yaml --out result.npz [--set key=value ...] [--rrd FILE] [--spawn]
+[--connect [URL]]``: one cast, offline; optionally logged to rerun (a file, a spawned viewer,
+a running viewer; see flycast_ros/viz/rerun_log.py)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +30,35 @@ def _parser() -> argparse.ArgumentParser:
         help="override a scenario key, e.g. --set solver.ds=0.01 (repeatable)",
     )  # fmt: skip
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    rerun = parser.add_argument_group("rerun", "log the cast to rerun (none of these: no log)")
+    rerun.add_argument("--rrd", metavar="FILE", help="save the recording to FILE (.rrd)")
+    rerun.add_argument("--spawn", action="store_true", help="spawn a rerun viewer and stream to it")
+    rerun.add_argument(
+        "--connect", nargs="?", const="rerun+http://127.0.0.1:9876/proxy", metavar="URL",
+        help="stream to a running viewer (default rerun+http://127.0.0.1:9876/proxy)",
+    )  # fmt: skip
     return parser
+
+
+def log_to_rerun(args: argparse.Namespace, name: str, result) -> str:
+    """Log ``result`` to the sinks of ``args``; a one-line account of what went where."""
+    from flycast_ros.viz.rerun_log import CastLogger
+
+    wall0 = time.perf_counter()
+    with CastLogger(
+        rrd=args.rrd, spawn=args.spawn, connect=args.connect, title=name, rate=None
+    ) as logger:
+        history = logger.log_cast(result)
+    where = ", ".join(
+        w for w in (args.rrd, "spawned viewer" if args.spawn else None, args.connect) if w
+    )
+    turnover = "no turnover"
+    if np.isfinite(history.turnover_time):
+        turnover = f"turnover at {history.turnover_time:.3f} s"
+    return (
+        f"rerun: {logger.frames_logged} frames, {result.step_t.size + 1} series rows, "
+        f"{turnover}, in {time.perf_counter() - wall0:.2f} s -> {where}"
+    )
 
 
 class ProgressBar:
@@ -46,7 +77,8 @@ class ProgressBar:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the scenario and write the result; exit status 2 on a bad scenario, 1 on failure."""
+    """Run the scenario and write the result (and the rerun log, if asked); exit status 2 on
+    a bad scenario, 1 on failure (of the solver or of the rerun log)."""
     args = _parser().parse_args(argv)
     try:
         overrides = dict(parse_override(text) for text in args.overrides)
@@ -73,6 +105,12 @@ def main(argv: list[str] | None = None) -> int:
         f"{int(result.step_iterations.sum())} Newton iterations, peak rod-tip tension "
         f"{peak:.3f} N -> {out}"
     )
+    if args.rrd or args.spawn or args.connect:
+        try:
+            print(log_to_rerun(args, scenario.name, result))
+        except (OSError, RuntimeError, ValueError) as exc:
+            print(f"flycast_sim: rerun: {exc}", file=sys.stderr)
+            return 1
     return 0
 
 

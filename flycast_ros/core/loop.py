@@ -85,31 +85,56 @@ class LoopHistory:
     turnover_time: float  # s; NaN if the loop never turned over
 
 
+class LoopTracker:
+    """Loop metrics frame by frame, as :func:`flycast_ros.core.loop.loop_history` defines them
+    over a whole cast: the state (:func:`~flycast_ros.core.loop.loop_state`), the forward speed
+    between consecutive updates where both have a loop, and the turnover (the first update,
+    after a loop has existed, where the fly is the foremost node)."""
+
+    def __init__(self, **loop_kw: float) -> None:
+        self.loop_kw = loop_kw
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous frames (a new cast)."""
+        self.state: LoopState = NO_LOOP
+        self.t: float | None = None
+        self.forward_speed = float("nan")
+        self.seen_loop = False
+        self.turnover_time = float("nan")
+
+    def update(self, t: float, s, x, z, curvature) -> tuple[LoopState, float, bool]:
+        """Metrics at time t (s) of the line s, x, z, curvature [nn]: (state, forward speed
+        (m/s, NaN unless this and the previous update have a loop), turned over just now)."""
+        state = loop_state(s, x, z, curvature, **self.loop_kw)
+        speed = float("nan")
+        if state.exists and self.state.exists and self.t is not None and t > self.t:
+            speed = (state.front_x - self.state.front_x) / (t - self.t)
+        turned = False
+        if self.seen_loop and np.isnan(self.turnover_time) and int(np.argmax(x)) == len(x) - 1:
+            self.turnover_time, turned = float(t), True
+        self.seen_loop |= state.exists
+        self.state, self.t, self.forward_speed = state, float(t), speed
+        return state, speed, turned
+
+
 def loop_history(
     t: np.ndarray, s: np.ndarray, x: np.ndarray, z: np.ndarray, curvature: np.ndarray, **kw
 ) -> LoopHistory:
     """Loop metrics of frames t [nt] with x, z, curvature [nt, nn]; ``kw`` as :func:`loop_state`."""
-    states = [loop_state(s, x[i], z[i], curvature[i], **kw) for i in range(t.size)]
-    exists = np.array([st.exists for st in states])
-    front_x = np.array([st.front_x for st in states])
-    speed = np.full(t.size, np.nan)
-    both = exists[1:] & exists[:-1]
-    speed[1:][both] = np.diff(front_x)[both] / np.diff(t)[both]
-    turnover = float("nan")
-    if exists.any():
-        first = int(np.argmax(exists))
-        fly_leads = np.argmax(x, axis=1) == x.shape[1] - 1
-        after = np.nonzero(fly_leads[first:])[0]
-        if after.size:
-            turnover = float(t[first + after[0]])
+    tracker = LoopTracker(**kw)
+    states, speed = [], np.full(t.size, np.nan)
+    for i in range(t.size):
+        state, speed[i], _ = tracker.update(float(t[i]), s, x[i], z[i], curvature[i])
+        states.append(state)
     return LoopHistory(
         t=t,
-        exists=exists,
-        front_x=front_x,
+        exists=np.array([st.exists for st in states]),
+        front_x=np.array([st.front_x for st in states]),
         front_z=np.array([st.front_z for st in states]),
         height=np.array([st.height for st in states]),
         leading_edge_slope=np.array([st.leading_edge_slope for st in states]),
         curvature_position=np.array([st.curvature_position for st in states]),
         forward_speed=speed,
-        turnover_time=turnover,
+        turnover_time=tracker.turnover_time,
     )

@@ -1,0 +1,659 @@
+"""Rerun log of a cast: one module for the live node and for ``flycast_sim`` (numpy + rerun).
+
+Timelines
+---------
+``sim_time`` (a duration: simulated seconds) and ``step`` (a sequence: solver steps taken, 0 at
+t = 0). rerun's own ``log_time`` (wall clock) is kept too. After :meth:`CastLogger.reset` (the
+node lays the line out again) ``sim_time`` keeps counting: the next cast starts
+:data:`RESET_GAP` after the last logged time, so casts follow each other on the timeline.
+
+Entity paths
+------------
+Line view (``/cast``; drawing coordinates, see below):
+
+* ``cast/line`` -- LineStrips2D, one two-point strip per segment between neighbouring nodes,
+  each coloured by its tension (the mean of its two nodes) on :data:`the tension scale
+  <TENSION_FULL_SCALE>`;
+* ``cast/rod_tip``, ``cast/fly`` -- Points2D, the first and the last node;
+* ``cast/rod_tip_trail`` -- LineStrips2D, one strip: the rod tip's path so far (the logged
+  frames, at most ``trail_length`` of them);
+* ``cast/loop_front`` -- Points2D, the loop's front (cleared while there is no loop).
+
+Series (Scalars, REP-103 signs and SI units, unchanged):
+
+* ``tension/rod_tip``, ``tension/fly`` (N): tension at the first and last node (paper Figs 9,
+  12, 15);
+* ``velocity/rod_tip/vx``, ``velocity/rod_tip/vz``, ``velocity/fly/vx``, ``velocity/fly/vz``
+  (m/s): both ends' velocity (Figs 8, 11);
+* ``solver/dt`` (s), ``solver/iterations``: the step that ended at that time (0 at t = 0);
+* ``loop/front_x``, ``loop/height`` (m), ``loop/forward_speed`` (m/s): the loop metrics of
+  :mod:`flycast_ros.core.loop`, logged only at times where they are defined (a loop exists);
+* ``loop/turnover_time`` (s): once, at the turnover; ``events`` (TextLog): loop formed,
+  turned over, line reset.
+
+Static: ``info/colour_scale`` (TextDocument) states the colour scale.
+
+Offline (:meth:`CastLogger.log_cast`) the series hold t = 0 (the first frame) and then every
+solver step (``CastResult.step_*``); the line entities and the loop metrics hold every frame.
+Live (:meth:`CastLogger.log_frame`) everything is logged per logged frame, at most ``rate``
+frames per simulated second (:meth:`CastLogger.maybe_log_frame`), never every solver step.
+
+Drawing coordinates
+-------------------
+rerun's 2-D views have y pointing down and no setting to turn it, so the ``cast/*`` entities
+are logged at (x, -z): view x = x (forward), view y = -z, which draws z up as up. The series
+are not changed.
+
+Tension colour scale (fixed, the same as the node's ``line/marker``)
+----------------------------------------------------------------------
+* compression (tension < 0): blue ``(51, 102, 255)``;
+* 0 .. ``full_scale`` (default :data:`TENSION_FULL_SCALE` = 2 N): green ``(0, 255, 0)`` ->
+  yellow ``(255, 255, 0)`` at half scale -> red ``(255, 0, 0)`` at full scale, linear in
+  between, red above.
+
+Sinks
+-----
+``CastLogger(rrd=PATH)`` saves to a ``.rrd`` file, ``spawn=True`` starts a native viewer and
+streams to it, ``connect=URL`` streams to a running viewer (``rerun+http://HOST:PORT/proxy``,
+default :data:`DEFAULT_CONNECT_URL`); they combine. :func:`parse_sink` reads the text form
+(``auto``, ``none``, ``rrd:PATH``, ``spawn``, ``connect`` or ``connect:URL``); ``auto`` saves
+to :data:`DEFAULT_RRD` when there is no display, else spawns.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from flycast_ros.core.loop import NO_LOOP, LoopHistory, LoopState, LoopTracker, loop_history
+
+APPLICATION_ID = "flycast_ros"
+DEFAULT_RRD = "out/flycast.rrd"
+DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
+DEFAULT_SPAWN_PORT = 9876
+
+TENSION_FULL_SCALE = 2.0
+"""N; tension drawn red (a 5-weight line's tension peaks near 1-2 N at the rod tip)."""
+COMPRESSION_RGB = (51, 102, 255)
+"""Colour of segments under compression (tension < 0)."""
+ROD_TIP_RGB = (160, 32, 240)
+FLY_RGB = (255, 0, 255)
+TRAIL_RGB = (160, 160, 160)
+LOOP_FRONT_RGB = (0, 230, 230)
+LINE_WIDTH_UI = 2.5
+"""Half-width of the drawn line, in UI points (constant on screen whatever the zoom)."""
+
+TIME = "sim_time"
+STEP = "step"
+RESET_GAP = 0.1
+"""s of ``sim_time`` between the last frame of a cast and the first of the next (a reset)."""
+
+SERIES: dict[str, tuple[str, tuple[int, int, int]]] = {
+    "tension/rod_tip": ("rod-tip tension (N)", (230, 80, 60)),
+    "tension/fly": ("fly-end tension (N)", (70, 140, 255)),
+    "velocity/rod_tip/vx": ("rod tip vx (m/s)", (230, 80, 60)),
+    "velocity/rod_tip/vz": ("rod tip vz (m/s)", (250, 190, 60)),
+    "velocity/fly/vx": ("fly vx (m/s)", (70, 140, 255)),
+    "velocity/fly/vz": ("fly vz (m/s)", (120, 220, 120)),
+    "solver/dt": ("time step (s)", (200, 200, 200)),
+    "solver/iterations": ("Newton iterations", (200, 160, 255)),
+    "loop/front_x": ("loop front x (m)", (0, 230, 230)),
+    "loop/height": ("loop height (m)", (255, 140, 100)),
+    "loop/forward_speed": ("loop forward speed (m/s)", (0, 230, 230)),
+    "loop/turnover_time": ("turnover time (s)", (255, 255, 255)),
+}
+"""Every series entity: its legend name and colour."""
+
+
+def tension_colours(tension: np.ndarray, full_scale: float = TENSION_FULL_SCALE) -> np.ndarray:
+    """RGB colours [n, 3] (uint8) of tensions [n] (N) on the fixed scale of the module doc."""
+    if not full_scale > 0.0:
+        raise ValueError(f"full_scale must be positive, got {full_scale}")
+    tension = np.asarray(tension, dtype=float)
+    u = np.clip(tension / full_scale, 0.0, 1.0)
+    rgb = np.zeros((tension.size, 3))
+    rgb[:, 0] = np.clip(2.0 * u, 0.0, 1.0)
+    rgb[:, 1] = np.clip(2.0 * (1.0 - u), 0.0, 1.0)
+    out = np.round(255.0 * rgb).astype(np.uint8)
+    out[tension < 0.0] = COMPRESSION_RGB
+    return out
+
+
+def pack_rgb(rgb: np.ndarray) -> np.ndarray:
+    """RGB [n, 3] (uint8) -> rerun's packed opaque 0xRRGGBBAA [n] (uint32; the fast path)."""
+    rgb = np.asarray(rgb, dtype=np.uint32)
+    return (rgb[:, 0] << 24) | (rgb[:, 1] << 16) | (rgb[:, 2] << 8) | np.uint32(0xFF)
+
+
+def segment_tension(tension: np.ndarray) -> np.ndarray:
+    """Tension [nn - 1] of each segment: the mean of its two nodes."""
+    tension = np.asarray(tension, dtype=float)
+    return 0.5 * (tension[1:] + tension[:-1])
+
+
+def to_view(x: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Drawing coordinates [n, 2] of REP-103 points: (x, -z) (rerun 2-D y points down)."""
+    return np.stack((np.asarray(x, dtype=float), -np.asarray(z, dtype=float)), -1)
+
+
+# --------------------------------------------------------------------------------------------
+# Sinks
+
+
+@dataclass(frozen=True)
+class SinkSpec:
+    """Where a recording goes: any of a file, a spawned viewer, a running viewer."""
+
+    rrd: str | None = None
+    spawn: bool = False
+    connect: str | None = None
+
+    @property
+    def empty(self) -> bool:
+        return self.rrd is None and not self.spawn and self.connect is None
+
+
+def has_display() -> bool:
+    """True when a native viewer could open a window (X11 or Wayland)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def parse_sink(text: str, default_rrd: str = DEFAULT_RRD) -> SinkSpec:
+    """The sink of ``text``: ``none`` / ``""``, ``auto``, ``rrd`` or ``rrd:PATH``, ``spawn``,
+    ``connect`` or ``connect:URL``; several joined with ``,`` (``rrd:out/a.rrd,spawn``).
+
+    ``auto``: save to ``default_rrd`` when headless (no DISPLAY / WAYLAND_DISPLAY), else spawn.
+    """
+    rrd, spawn, connect = None, False, None
+    for part in (p.strip() for p in text.split(",")):
+        kind, _, arg = part.partition(":")
+        kind = kind.strip().lower()
+        if kind in ("", "none", "off"):
+            continue
+        if kind == "auto":
+            if has_display():
+                spawn = True
+            else:
+                rrd = default_rrd
+        elif kind == "rrd":
+            rrd = arg or default_rrd
+        elif kind == "spawn":
+            spawn = True
+        elif kind == "connect":
+            connect = arg or DEFAULT_CONNECT_URL
+        else:
+            raise ValueError(
+                f"unknown rerun sink {part!r}: use none, auto, rrd[:PATH], spawn, connect[:URL]"
+            )
+    return SinkSpec(rrd, spawn, connect)
+
+
+# --------------------------------------------------------------------------------------------
+# Blueprint
+
+
+def default_view_bounds(line_length: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Drawing-coordinate bounds (x range, y range) for a line of ``line_length`` m laid out
+    behind the rod tip and cast forward: x from -1.1 L to 2.3 L, z within +-0.5 L."""
+    length = float(line_length)
+    return (-1.1 * length, 2.3 * length), (-0.5 * length, 0.5 * length)
+
+
+def bounds_of(x: np.ndarray, z: np.ndarray, pad: float = 0.05):
+    """Drawing-coordinate bounds enclosing every point of x, z (any shape), padded by ``pad``
+    of the extent (at least 0.2 m)."""
+    vx, vy = np.asarray(x, dtype=float).ravel(), -np.asarray(z, dtype=float).ravel()
+    finite = np.isfinite(vx) & np.isfinite(vy)
+    vx, vy = vx[finite], vy[finite]
+    margin = max(0.2, pad * max(np.ptp(vx), np.ptp(vy)))
+    return (
+        (float(vx.min() - margin), float(vx.max() + margin)),
+        (float(vy.min() - margin), float(vy.max() + margin)),
+    )
+
+
+def cast_blueprint(
+    bounds=None, title: str = "flycast", time_range: tuple[float, float] | None = None
+) -> rrb.Blueprint:
+    """The layout: the line view across the top half, the plots in a 4 x 2 grid below it.
+
+    The line of a cast is some 3 line lengths wide and 1/2 high, so a wide view on top draws
+    it larger than a column beside the plots would. ``bounds``: ((x0, x1), (y0, y1)) in
+    drawing coordinates, or None to let the viewer fit the data. ``time_range``: (t0, t1) s of
+    ``sim_time`` every plot shows (None: each plot fits its data).
+    """
+    visual_bounds = None
+    if bounds is not None:
+        (x0, x1), (y0, y1) = bounds
+        visual_bounds = rrb.VisualBounds2D(x_range=[x0, x1], y_range=[y0, y1])
+    line = rrb.Spatial2DView(
+        origin="/cast",
+        name=f"{title}: line (x forward, up is up; colour = tension)",
+        visual_bounds=visual_bounds,
+    )
+
+    axis_x = None
+    if time_range is not None:
+        # Every plot shows the same time range, so that their time axes align.
+        start, end = (rrb.TimeRangeBoundary.absolute(seconds=float(v)) for v in time_range)
+        axis_x = rrb.TimeAxis(view_range=rrb.TimeRange(start=start, end=end))
+
+    def plot(name: str, origin: str, contents: list[str] | None = None) -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(
+            origin=origin,
+            contents=contents if contents is not None else "$origin/**",
+            name=name,
+            axis_x=axis_x,
+        )
+
+    plots = rrb.Grid(
+        plot("Tension at the ends (N)", "/tension"),
+        plot("Rod-tip velocity (m/s)", "/velocity/rod_tip"),
+        plot("Fly velocity (m/s)", "/velocity/fly"),
+        plot("Loop front x, height (m)", "/loop", ["/loop/front_x", "/loop/height"]),
+        plot("Loop forward speed (m/s)", "/loop", ["/loop/forward_speed"]),
+        plot("Time step (s)", "/solver/dt"),
+        plot("Newton iterations", "/solver/iterations"),
+        rrb.TextLogView(origin="/events", name="Events"),
+        grid_columns=4,
+    )
+    return rrb.Blueprint(
+        rrb.Vertical(line, plots, row_shares=[1, 1]),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=TIME),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The logger
+
+
+class Frame(Protocol):
+    """What :meth:`CastLogger.log_frame` reads (the core's LineSnapshot has it all)."""
+
+    t: float
+    s: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    tension: np.ndarray
+    curvature: np.ndarray
+    tip_velocity: np.ndarray
+    fly_velocity: np.ndarray
+    dt: float
+    iterations: int
+
+
+class CastLogger:
+    """Logs casts to rerun: frames of the line (live) or a whole :class:`CastResult` (offline).
+
+    ``rate``: frames per simulated second that :meth:`maybe_log_frame` lets through (None: all).
+    ``tension_full_scale`` (N): red end of the colour scale. ``trail_length``: rod-tip trail
+    points kept. ``view_bounds``: the line view's bounds in drawing coordinates (None: fit the
+    data; :meth:`log_cast` sets them from the cast). ``recording`` is for tests: an existing
+    stream to log into instead of making one with the sinks.
+    """
+
+    def __init__(
+        self,
+        *,
+        rrd: str | os.PathLike | None = None,
+        spawn: bool = False,
+        connect: str | None = None,
+        rate: float | None = 30.0,
+        tension_full_scale: float = TENSION_FULL_SCALE,
+        trail_length: int = 2000,
+        view_bounds=None,
+        title: str = "flycast",
+        application_id: str = APPLICATION_ID,
+        recording_id: str | None = None,
+        spawn_port: int = DEFAULT_SPAWN_PORT,
+        recording: rr.RecordingStream | None = None,
+    ) -> None:
+        if rate is not None and not rate > 0.0:
+            raise ValueError(f"rate must be positive (Hz) or None, got {rate}")
+        tension_colours(np.zeros(1), tension_full_scale)  # validates the scale
+        self.rate, self.full_scale, self.title = rate, float(tension_full_scale), title
+        self.view_bounds = view_bounds
+        self.time_range: tuple[float, float] | None = None
+        self.trail: deque[tuple[float, float]] = deque(maxlen=max(2, int(trail_length)))
+        self.loop = LoopTracker()
+        self.offset = 0.0  # sim_time of the current cast's t = 0
+        self._last_logged: float | None = None
+        self._last_t = 0.0
+        self.frames_logged = 0
+        self._had_loop = False
+        self.rrd_path = Path(rrd) if rrd is not None else None
+        if recording is not None:
+            self.rec = recording
+        else:
+            self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
+            sinks: list[Any] = []
+            if self.rrd_path is not None:
+                self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
+                sinks.append(rr.FileSink(str(self.rrd_path)))
+            if spawn:
+                rr.spawn(port=spawn_port, connect=False, recording=self.rec)
+                sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{spawn_port}/proxy"))
+            if connect is not None:
+                sinks.append(rr.GrpcSink(connect))
+            if not sinks:
+                raise ValueError("no rerun sink: give rrd, spawn or connect")
+            self.rec.set_sinks(*sinks, default_blueprint=self.blueprint())
+        self.rec.send_recording_name(title)
+        self._log_static()
+
+    @classmethod
+    def from_sink(cls, spec: SinkSpec | str, **kw: Any) -> CastLogger | None:
+        """A logger for a :class:`SinkSpec` or :func:`parse_sink` text; None when it is empty."""
+        if isinstance(spec, str):
+            spec = parse_sink(spec)
+        if spec.empty:
+            return None
+        return cls(rrd=spec.rrd, spawn=spec.spawn, connect=spec.connect, **kw)
+
+    # -- layout and static data --------------------------------------------------------------
+
+    def blueprint(self) -> rrb.Blueprint:
+        return cast_blueprint(self.view_bounds, self.title, self.time_range)
+
+    def set_view(self, bounds=None, time_range: tuple[float, float] | None = None) -> None:
+        """Set the line view's bounds (drawing coordinates) and the plots' time range (s of
+        ``sim_time``), where given, and send the blueprint again."""
+        if bounds is not None:
+            self.view_bounds = bounds
+        if time_range is not None:
+            self.time_range = time_range
+        self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+
+    def _log_static(self) -> None:
+        rec = self.rec
+        ui = rr.Radius.ui_points
+        rec.log("cast/line", rr.LineStrips2D.from_fields(radii=ui(LINE_WIDTH_UI)), static=True)
+        for path, colour, radius in (
+            ("cast/rod_tip", ROD_TIP_RGB, 5.0),
+            ("cast/fly", FLY_RGB, 5.0),
+            ("cast/loop_front", LOOP_FRONT_RGB, 4.0),
+        ):
+            rec.log(path, rr.Points2D.from_fields(colors=[colour], radii=ui(radius)), static=True)
+        rec.log(
+            "cast/rod_tip_trail",
+            rr.LineStrips2D.from_fields(colors=[TRAIL_RGB], radii=ui(1.0)),
+            static=True,
+        )
+        for path, (name, colour) in SERIES.items():
+            if path == "loop/turnover_time":
+                style = rr.SeriesPoints(names=name, colors=[colour], marker_sizes=[6.0])
+            else:
+                style = rr.SeriesLines(names=name, colors=[colour], widths=[1.5])
+            rec.log(path, style, static=True)
+        fs = self.full_scale
+        rec.log(
+            "info/colour_scale",
+            rr.TextDocument(
+                f"Line colour = tension (mean of a segment's two nodes), fixed scale: "
+                f"compression (< 0 N) blue {COMPRESSION_RGB}; 0 N green (0, 255, 0), "
+                f"{fs / 2:g} N yellow (255, 255, 0), {fs:g} N and above red (255, 0, 0), "
+                f"linear in between. Drawn at (x, -z): x forward, z up drawn up."
+            ),
+            static=True,
+        )
+
+    # -- time --------------------------------------------------------------------------------
+
+    def _set_time(self, t: float, step: int | None) -> None:
+        self.rec.set_time(TIME, duration=self.offset + float(t))
+        if step is not None:
+            self.rec.set_time(STEP, sequence=int(step))
+
+    def due(self, t: float) -> bool:
+        """True when a frame at simulated time t (s) should be logged at ``rate``."""
+        if self.rate is None or self._last_logged is None or t < self._last_logged:
+            return True
+        return t >= self._last_logged + 1.0 / self.rate - 1e-9
+
+    def reset(self, why: str = "line reset") -> None:
+        """The line was laid out again (its time restarts at 0): start a new cast on the same
+        timeline, after the last logged time."""
+        self.offset += self._last_t + RESET_GAP
+        self._last_t, self._last_logged = 0.0, None
+        self.trail.clear()
+        self.loop.reset()
+        self._had_loop = False
+        self.rec.set_time(TIME, duration=self.offset)
+        self.rec.log("events", rr.TextLog(why, level="INFO"))
+
+    # -- live: frame by frame ----------------------------------------------------------------
+
+    def maybe_log_frame(self, frame: Frame, step: int | None = None) -> bool:
+        """:meth:`log_frame` if it is :meth:`due`; True when it logged."""
+        if not self.due(float(frame.t)):
+            return False
+        self.log_frame(frame, step)
+        return True
+
+    def log_frame(self, frame: Frame, step: int | None = None, series: bool = True) -> LoopState:
+        """Log one frame (a LineSnapshot or alike): the line, the points, the trail, the loop
+        metrics and, with ``series``, the ends' tension and velocity and the step's dt and
+        iterations. ``step``: solver steps taken so far (for the ``step`` timeline)."""
+        t = float(frame.t)
+        if self._last_logged is not None and t < self._last_logged:
+            self.reset("time went back: new cast")
+        x, z = np.asarray(frame.x, dtype=float), np.asarray(frame.z, dtype=float)
+        self._set_time(t, step)
+        self._log_shape(x, z, np.asarray(frame.tension, dtype=float))
+        state, speed, turned = self.loop.update(t, frame.s, x, z, frame.curvature)
+        self._log_loop_point(state)
+        if series:
+            tension = np.asarray(frame.tension, dtype=float)
+            tip, fly = np.asarray(frame.tip_velocity), np.asarray(frame.fly_velocity)
+            values = {
+                "tension/rod_tip": tension[0],
+                "tension/fly": tension[-1],
+                "velocity/rod_tip/vx": tip[0],
+                "velocity/rod_tip/vz": tip[1],
+                "velocity/fly/vx": fly[0],
+                "velocity/fly/vz": fly[1],
+                "solver/dt": frame.dt,
+                "solver/iterations": frame.iterations,
+            }
+            for path, value in values.items():
+                self.rec.log(path, rr.Scalars(float(value)))
+        if state.exists:
+            self.rec.log("loop/front_x", rr.Scalars(state.front_x))
+            self.rec.log("loop/height", rr.Scalars(state.height))
+            if np.isfinite(speed):
+                self.rec.log("loop/forward_speed", rr.Scalars(speed))
+        if turned:
+            self._log_turnover(t)
+        if state.exists and not self._had_loop:
+            self.rec.log("events", rr.TextLog(f"loop formed at t = {t:.4f} s", level="INFO"))
+        self._had_loop = state.exists or self._had_loop
+        self._last_logged = self._last_t = t
+        self.frames_logged += 1
+        return state
+
+    def _log_shape(self, x: np.ndarray, z: np.ndarray, tension: np.ndarray) -> None:
+        # Only what changes is logged per frame; colours and radii are static (_log_static).
+        p = to_view(x, z)
+        segments = np.stack((p[:-1], p[1:]), axis=1)
+        colours = pack_rgb(tension_colours(segment_tension(tension), self.full_scale))
+        rec = self.rec
+        rec.log("cast/line", rr.LineStrips2D.from_fields(strips=segments, colors=colours))
+        rec.log("cast/rod_tip", rr.Points2D.from_fields(positions=p[:1]))
+        rec.log("cast/fly", rr.Points2D.from_fields(positions=p[-1:]))
+        self.trail.append((float(p[0, 0]), float(p[0, 1])))
+        if len(self.trail) >= 2:
+            trail = rr.LineStrips2D.from_fields(strips=[np.array(self.trail)])
+            rec.log("cast/rod_tip_trail", trail)
+
+    def _log_loop_point(self, state: LoopState) -> None:
+        if state.exists:
+            position = to_view([state.front_x], [state.front_z])
+            self.rec.log("cast/loop_front", rr.Points2D.from_fields(positions=position))
+        else:
+            self.rec.log("cast/loop_front", rr.Clear(recursive=False))
+
+    def _log_turnover(self, t: float) -> None:
+        self.rec.log("loop/turnover_time", rr.Scalars(float(t)))
+        self.rec.log("events", rr.TextLog(f"turned over at t = {t:.4f} s", level="INFO"))
+
+    def log_steps(
+        self,
+        t: Iterable[float],
+        dt: Iterable[float],
+        iterations: Iterable[int],
+        tip_tension: Iterable[float],
+        fly_tension: Iterable[float],
+        tip_velocity: Iterable[Iterable[float]],
+        fly_velocity: Iterable[Iterable[float]],
+        step: Iterable[int] | None = None,
+    ) -> None:
+        """Log the series of many steps at once (columns; cheap): times t [n] (s) and each
+        step's dt, iterations, end tensions [n] and end velocities [n, 2]; ``step`` [n] their
+        step numbers (for the ``step`` timeline)."""
+        t = np.asarray(t, dtype=float)
+        if t.size == 0:
+            return
+        tip, fly = np.asarray(tip_velocity, float).reshape(-1, 2), np.asarray(fly_velocity, float)
+        fly = fly.reshape(-1, 2)
+        columns = {
+            "tension/rod_tip": tip_tension,
+            "tension/fly": fly_tension,
+            "velocity/rod_tip/vx": tip[:, 0],
+            "velocity/rod_tip/vz": tip[:, 1],
+            "velocity/fly/vx": fly[:, 0],
+            "velocity/fly/vz": fly[:, 1],
+            "solver/dt": dt,
+            "solver/iterations": iterations,
+        }
+        self._send(columns, t, None if step is None else np.asarray(step, dtype=np.int64))
+        self._last_t = max(self._last_t, float(t[-1]))
+
+    def _send(self, columns: Mapping[str, Any], t: np.ndarray, step: np.ndarray | None) -> None:
+        indexes = [rr.TimeColumn(TIME, duration=self.offset + t)]
+        if step is not None:
+            indexes.append(rr.TimeColumn(STEP, sequence=step))
+        for path, values in columns.items():
+            self.rec.send_columns(
+                path, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(values, float))
+            )
+
+    # -- offline: a whole cast ---------------------------------------------------------------
+
+    def log_cast(self, result: Any, history: LoopHistory | None = None) -> LoopHistory:
+        """Log a whole :class:`~flycast_ros.core.cast.CastResult`: every frame's line, points,
+        trail and loop metrics, and the series at t = 0 and at every solver step. Returns the
+        loop metrics (``history``, or computed by :func:`~flycast_ros.core.loop.loop_history`).
+        """
+        r = result
+        if history is None:
+            history = loop_history(r.t, r.s, r.x, r.z, r.curvature)
+        t_end = self.offset + float(r.t[-1])
+        self.set_view(
+            bounds_of(r.x, r.z) if self.view_bounds is None else None, (self.offset, t_end)
+        )
+        frame_step = np.searchsorted(r.step_t, r.t + 1e-12, side="right")
+        had_loop = False
+        for i, t in enumerate(r.t):
+            self._set_time(t, int(frame_step[i]))
+            self._log_shape(r.x[i], r.z[i], r.tension[i])
+            if history.exists[i]:
+                state = LoopState(True, history.front_x[i], history.front_z[i], *[np.nan] * 4)
+                if not had_loop:
+                    self.rec.log("events", rr.TextLog(f"loop formed at t = {t:.4f} s"))
+                had_loop = True
+            else:
+                state = NO_LOOP
+            self._log_loop_point(state)
+            self.frames_logged += 1
+        if np.isfinite(history.turnover_time):
+            k = int(np.searchsorted(r.t, history.turnover_time - 1e-12))
+            self._set_time(history.turnover_time, int(frame_step[k]))
+            self._log_turnover(history.turnover_time)
+        # Series: the first frame (t = 0, dt = iterations = 0), then every step.
+        t0 = np.concatenate(([r.t[0]], r.step_t))
+        self.log_steps(
+            t0,
+            np.concatenate(([r.dt[0]], r.step_dt)),
+            np.concatenate(([r.iterations[0]], r.step_iterations)),
+            np.concatenate(([r.tension[0, 0]], r.step_tip_tension)),
+            np.concatenate(([r.tension[0, -1]], r.step_fly_tension)),
+            np.vstack((r.tip_velocity[:1], r.step_tip_velocity)),
+            np.vstack((r.fly_velocity[:1], r.step_fly_velocity)),
+            step=np.arange(t0.size),
+        )
+        for name in ("front_x", "height", "forward_speed"):
+            values = getattr(history, name)
+            ok = np.isfinite(values)
+            if ok.any():
+                self._send({f"loop/{name}": values[ok]}, r.t[ok], frame_step[ok])
+        self._last_t = max(self._last_t, float(r.t[-1]))
+        return history
+
+    # -- the end -----------------------------------------------------------------------------
+
+    def flush(self) -> None:
+        self.rec.flush()
+
+    def close(self) -> None:
+        """Flush and close the sinks (a saved file is complete after this)."""
+        self.rec.flush()
+        self.rec.disconnect()
+
+    def __enter__(self) -> CastLogger:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# --------------------------------------------------------------------------------------------
+# Reading a recording back
+
+
+def read_recording(path: str | os.PathLike) -> dict[str, dict[str, list]]:
+    """The temporal data of an ``.rrd`` file: entity path (no leading ``/``) -> column name
+    (``sim_time`` and ``log_time`` in ns, ``step``, components such as ``Scalars:scalars``)
+    -> values, rows in order of ``sim_time`` (then ``step``). Static data is left out."""
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    rows: dict[str, dict[str, list]] = {}
+    for chunk in RrdReader(path).stream():
+        if chunk.is_static or chunk.is_empty:
+            continue
+        batch = chunk.to_record_batch()
+        entity = chunk.entity_path.lstrip("/")
+        table = rows.setdefault(entity, {})
+        n_before = len(next(iter(table.values()))) if table else 0
+        for name, column in zip(batch.schema.names, batch.columns, strict=True):
+            if name.startswith("rerun.controls"):
+                continue
+            if pa.types.is_duration(column.type) or pa.types.is_timestamp(column.type):
+                values = column.cast(pa.int64()).to_pylist()
+            else:
+                values = column.to_pylist()
+            table.setdefault(name, [None] * n_before).extend(values)
+        n_after = n_before + batch.num_rows
+        for values in table.values():
+            values.extend([None] * (n_after - len(values)))
+    for table in rows.values():
+        if TIME in table:
+            steps = table.get(STEP, [None] * len(table[TIME]))
+            key = [
+                (t if t is not None else -1, s if s is not None else -1)
+                for t, s in zip(table[TIME], steps, strict=True)
+            ]
+            order = sorted(range(len(key)), key=key.__getitem__)
+            for name in table:
+                table[name] = [table[name][i] for i in order]
+    return rows
