@@ -59,6 +59,17 @@ def _ends(ax, cast: dict, key: str, label: str, style: str = "-") -> None:
         ax.plot(cast["step_t"], cast[key][:, k], style, lw=1, label=f"{label} v{comp}")
 
 
+def _tip_tensions(ax, casts: dict[str, dict], names: tuple[str, str], figure: str) -> None:
+    """Rod-tip tension of two casts, the first dashed."""
+    for name, style in zip(names, ("--", "-"), strict=True):
+        c = casts[name]
+        ax.plot(c["step_t"], c["step_tip_tension"], style, lw=1, label=name.replace("_", " "))
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set(xlabel="t (s)", ylabel="rod-tip tension (N)", title=f"Rod-tip tension ({figure})")
+    ax.legend()
+    ax.grid(alpha=0.3)
+
+
 def figures(casts: dict[str, dict], out: Path) -> list[str]:
     """Draw the paper's figures 7-15 from the casts; return the file names."""
     out.mkdir(parents=True, exist_ok=True)
@@ -106,12 +117,7 @@ def figures(casts: dict[str, dict], out: Path) -> list[str]:
     save(fig, "fig11_fly_velocities.png")
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    for name, style in (("fly_off_no_gravity", "--"), ("fly_on_no_gravity", "-")):
-        c = casts[name]
-        ax.plot(c["step_t"], c["step_tip_tension"], style, lw=1, label=name.replace("_", " "))
-    ax.set(xlabel="t (s)", ylabel="rod-tip tension (N)", title="Rod-tip tension (Figure 12)")
-    ax.legend()
-    ax.grid(alpha=0.3)
+    _tip_tensions(ax, casts, ("fly_off_no_gravity", "fly_on_no_gravity"), "Figure 12")
     save(fig, "fig12_fly_tension.png")
 
     fig, ax = plt.subplots(figsize=(8, 3))
@@ -131,13 +137,7 @@ def figures(casts: dict[str, dict], out: Path) -> list[str]:
     save(fig, "fig14_path_shapes.png")
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    for name, style in (("path1", "--"), ("path2", "-")):
-        c = casts[name]
-        ax.plot(c["step_t"], c["step_tip_tension"], style, lw=1, label=name)
-    ax.axhline(0, color="k", lw=0.5)
-    ax.set(xlabel="t (s)", ylabel="rod-tip tension (N)", title="Rod-tip tension (Figure 15)")
-    ax.legend()
-    ax.grid(alpha=0.3)
+    _tip_tensions(ax, casts, ("path1", "path2"), "Figure 15")
     save(fig, "fig15_path_tension.png")
     return made
 
