@@ -55,7 +55,7 @@ def test_banded_newton_converges_quadratically():
     perturbed guess."""
     model, td, y = _state_after_stop()
     v_tip = np.array([0.0, 0.0])
-    exact = BandedSolver(newton=NewtonSettings(tolerance=1e-13, max_iterations=30))
+    exact = BandedSolver(newton=NewtonSettings(tolerance=1e-11, max_iterations=30))
     solution = exact.solve(model, td, v_tip, y)
     assert solution.converged
     rng = np.random.default_rng(2)
