@@ -1,0 +1,43 @@
+# Parameters of flycast_node (ros2 run flycast_ros flycast_node --ros-args --params-file
+# msg_configs/node.yaml). Units SI; frames REP-103. Every parameter is described in
+# flycast_ros/ros/node.py (module docstring: input rules, overload policy).
+flycast_node:
+  ros__parameters:
+    # The line, fly, air, solver and schedule come from a scenario file (empty: the
+    # package's msg_configs/benchmark.yaml; a relative path is tried in the current
+    # folder, then in the package). Its rod-tip motion is not used: the rod tip is the input.
+    scenario_file: ""
+    # Any scenario key can be overridden here, nested as in the scenario file, e.g.
+    #   scenario: {solver: {ds: 0.02}, schedule: {dt_fine: 0.0005}}
+    # (on the command line: -p scenario.solver.ds:=0.02). Changing one at run time
+    # rebuilds the line (it is laid out again).
+    scenario:
+      solver: {ds: 0.05}
+    # Input: geometry_msgs/TwistStamped; the cast plane is the x-z plane of its frame.
+    twist_topic: rod_tip/twist
+    # Optional geometry_msgs/PoseStamped (motion capture), differentiated to a velocity.
+    pose_enabled: false
+    pose_topic: rod_tip/pose
+    input_frame_id: ""        # non-empty: drop input in any other frame
+    axis_forward: "+x"        # input-frame axis of the cast's forward direction
+    axis_up: "+z"             # input-frame axis pointing up
+    max_speed: 80.0           # m/s; faster samples are dropped
+    input_timeout: 0.25       # s without input -> rod tip held still, line keeps moving
+    jump_back_threshold: 1.0  # s; stamps jumping back by more reset the line
+    out_of_plane_ratio: 0.5   # flag samples whose out-of-plane speed exceeds this ratio
+    buffer_size: 20000        # rod-tip samples kept at most
+    input_qos_depth: 1000     # best-effort subscription depth (a burst of 1000 survives)
+    # Output.
+    marker_topic: line/marker
+    state_topic: line/state
+    force_topic: line/rod_tip_force
+    frame_id: cast            # origin: the rod tip when input started; axes: the input frame's
+    publish_rate: 60.0        # Hz; also the stepping tick
+    marker_width: 0.01        # m
+    tension_full_scale: 2.0   # N drawn red (green at 0, yellow at half, blue = compression)
+    diagnostics_period: 1.0   # s
+    # Real time: each tick steps for at most step_budget of its period; when the
+    # simulation lags the input by more than max_lag s, it skips input (reported in
+    # /diagnostics as WARN "cannot keep pace").
+    step_budget: 0.6
+    max_lag: 0.2

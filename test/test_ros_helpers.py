@@ -1,0 +1,77 @@
+"""Helpers shared by the test_ros_* tests (no tests here).
+
+DDS isolation: every test that talks over DDS calls :func:`ros_context`, which gives it its
+own rclpy Context on its own domain id, LOCALHOST discovery and a disposable log folder.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+
+REPO = Path(__file__).resolve().parents[1]
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="flycast_ros_log_"))
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+
+# Domain ids 0..232 are valid for Fast DDS; spread by pid so parallel runs do not collide.
+_domain_ids = itertools.count(1 + (os.getpid() * 7) % 150)
+
+
+def next_domain_id() -> int:
+    """A domain id not used by any other test of this process."""
+    return 1 + (next(_domain_ids) - 1) % 230
+
+
+def default_scenario_file() -> Path:
+    """The benchmark scenario of the source tree."""
+    return REPO / "msg_configs" / "benchmark.yaml"
+
+
+def coarse_overrides() -> dict[str, object]:
+    """Scenario overrides that make the solver fast enough for tests (a 2 m line, 21 nodes,
+    fixed 5 ms steps: several times faster than real time)."""
+    return {
+        "line.length": 2.0,
+        "solver.ds": 0.1,
+        "schedule.type": "fixed",
+        "schedule.dt": 0.005,
+    }
+
+
+@contextmanager
+def ros_context() -> Iterator[tuple[Context, int]]:
+    """An initialised rclpy Context on a fresh domain id; shut down afterwards."""
+    ctx = Context()
+    domain_id = next_domain_id()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    try:
+        yield ctx, domain_id
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def spin_until(
+    executor: SingleThreadedExecutor,
+    predicate: Callable[[], bool],
+    timeout: float,
+    step: float = 0.01,
+) -> bool:
+    """Spin ``executor`` until ``predicate()`` is true or ``timeout`` s of wall time pass."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return predicate()

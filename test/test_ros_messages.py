@@ -1,0 +1,151 @@
+"""Message builders of flycast_ros.ros.messages (no DDS: messages are only constructed)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
+from sensor_msgs.msg import PointField
+from std_msgs.msg import Header
+from visualization_msgs.msg import Marker
+
+from flycast_ros.ros import messages as m
+from flycast_ros.ros.tip_input import AxisMap
+
+
+@dataclass
+class FakeSnapshot:
+    """Same fields as the core's LineSnapshot, filled with arbitrary distinct values."""
+
+    t: float
+    s: np.ndarray
+    x: np.ndarray
+    z: np.ndarray
+    tension: np.ndarray
+    shear: np.ndarray
+    curvature: np.ndarray
+    rod_tip_force: np.ndarray
+
+
+def make_snapshot(n: int = 9, seed: int = 3) -> FakeSnapshot:
+    rng = np.random.default_rng(seed)
+    s = np.linspace(0.0, 2.0, n)
+    return FakeSnapshot(
+        t=0.25,
+        s=s,
+        x=-s + rng.normal(scale=0.1, size=n),
+        z=rng.normal(scale=0.1, size=n),
+        tension=rng.uniform(-0.5, 3.0, n),
+        shear=rng.normal(size=n),
+        curvature=rng.normal(size=n),
+        rod_tip_force=np.array([0.7, -0.2]),
+    )
+
+
+def header() -> Header:
+    return Header(stamp=Time(sec=12, nanosec=500), frame_id="cast")
+
+
+def test_colour_scale_fixed_points() -> None:
+    rgb = m.tension_colours(np.array([-0.1, 0.0, 1.0, 2.0, 5.0]), full_scale=2.0)
+    np.testing.assert_allclose(rgb[0], m.COMPRESSION_RGB)
+    np.testing.assert_allclose(rgb[1], [0.0, 1.0, 0.0])
+    np.testing.assert_allclose(rgb[2], [1.0, 1.0, 0.0])
+    np.testing.assert_allclose(rgb[3], [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(rgb[4], [1.0, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        m.tension_colours(np.zeros(2), full_scale=0.0)
+
+
+def test_marker_layout() -> None:
+    snap = make_snapshot()
+    msg = m.line_marker(snap, header(), width=0.02, full_scale=2.0)
+    assert msg.type == Marker.LINE_STRIP and msg.action == Marker.ADD
+    assert msg.header.frame_id == "cast" and msg.header.stamp.sec == 12
+    assert len(msg.points) == len(msg.colors) == snap.s.size
+    assert msg.scale.x == pytest.approx(0.02)
+    assert msg.pose.orientation.w == 1.0
+    for p, x, z in zip(msg.points, snap.x, snap.z, strict=True):
+        assert (p.x, p.y, p.z) == pytest.approx((x, 0.0, z))
+    expected = m.tension_colours(snap.tension, 2.0)
+    got = np.array([[c.r, c.g, c.b] for c in msg.colors])
+    np.testing.assert_allclose(got, expected, rtol=1e-6)
+    assert any(t < 0 for t in snap.tension)  # the colour of compression is exercised
+
+
+def test_state_cloud_round_trip() -> None:
+    snap = make_snapshot(n=13)
+    msg = m.line_state_cloud(snap, header())
+    assert [f.name for f in msg.fields] == list(m.STATE_FIELDS)
+    assert all(f.datatype == PointField.FLOAT32 and f.count == 1 for f in msg.fields)
+    assert [f.offset for f in msg.fields] == [4 * k for k in range(7)]
+    assert msg.point_step == 28 and msg.width == 13 and msg.height == 1
+    assert msg.row_step == 28 * 13 and len(msg.data) == 28 * 13
+    arr = m.cloud_to_array(msg)
+    np.testing.assert_allclose(arr["x"], snap.x, rtol=1e-6)
+    np.testing.assert_array_equal(arr["y"], 0.0)
+    np.testing.assert_allclose(arr["z"], snap.z, rtol=1e-6, atol=1e-7)
+    for name in ("s", "tension", "shear", "curvature"):
+        np.testing.assert_allclose(arr[name], getattr(snap, name), rtol=1e-6, atol=1e-7)
+
+
+def test_axis_map_applies_to_all_outputs() -> None:
+    snap = make_snapshot(n=5)
+    axes = AxisMap(forward="-y", up="+z")
+    cloud = m.cloud_to_array(m.line_state_cloud(snap, header(), axes))
+    np.testing.assert_allclose(cloud["y"], -snap.x, rtol=1e-6)
+    np.testing.assert_array_equal(cloud["x"], 0.0)
+    marker = m.line_marker(snap, header(), axes)
+    assert marker.points[2].y == pytest.approx(-snap.x[2])
+    w = m.rod_tip_wrench(snap, header(), axes)
+    assert (w.wrench.force.x, w.wrench.force.y, w.wrench.force.z) == pytest.approx((0, -0.7, -0.2))
+
+
+def test_wrench() -> None:
+    w = m.rod_tip_wrench(make_snapshot(), header())
+    assert w.header.frame_id == "cast"
+    assert (w.wrench.force.x, w.wrench.force.y, w.wrench.force.z) == pytest.approx((0.7, 0, -0.2))
+    assert (w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z) == (0.0, 0.0, 0.0)
+
+
+def test_snapshot_is_finite() -> None:
+    snap = make_snapshot()
+    assert m.snapshot_is_finite(snap)
+    bad = snap.tension.copy()
+    bad[3] = math.nan
+    assert not m.snapshot_is_finite(replace(snap, tension=bad))
+    assert not m.snapshot_is_finite(replace(snap, rod_tip_force=np.array([math.inf, 0.0])))
+
+
+def test_diagnostics() -> None:
+    st = m.diagnostic_status(
+        "flycast_node: simulation",
+        DiagnosticStatus.WARN,
+        "behind input",
+        {"real_time_factor": 0.123456789, "iterations": 3, "ok": False},
+    )
+    arr = m.diagnostics_array(header(), [st])
+    assert arr.status[0].level == DiagnosticStatus.WARN
+    assert arr.status[0].hardware_id == "flycast_ros"
+    kv = {v.key: v.value for v in arr.status[0].values}
+    assert kv == {"real_time_factor": "0.123457", "iterations": "3", "ok": "false"}
+
+
+def test_real_core_snapshot_builds_messages() -> None:
+    """With the core's Simulator: a real snapshot goes through every builder."""
+    scenario_mod = pytest.importorskip("flycast_ros.config.scenario")
+    from test_ros_helpers import coarse_overrides, default_scenario_file
+
+    scenario = scenario_mod.load_scenario(default_scenario_file(), overrides=coarse_overrides())
+    sim = scenario_mod.build_simulator(scenario)
+    sim.step(scenario.rod_tip, 0.02)
+    snap = sim.snapshot()
+    assert m.snapshot_is_finite(snap)
+    cloud = m.cloud_to_array(m.line_state_cloud(snap, header()))
+    assert cloud.size == snap.s.size
+    np.testing.assert_allclose(cloud["tension"], snap.tension, rtol=1e-5, atol=1e-6)
+    assert len(m.line_marker(snap, header()).points) == snap.s.size
