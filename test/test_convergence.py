@@ -12,6 +12,7 @@ the full study, down to ds = 0.005 m and dt_fine = 1e-4 s.
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from flycast_ros.config.scenario import build_simulator, load_scenario
 from flycast_ros.core.cast import run_cast
@@ -33,14 +34,43 @@ def _distance(a, b, t: float) -> float:
     return float(np.max(np.hypot(a.x[ia] - xb, a.z[ia] - zb)))
 
 
-def test_line_shape_converges_in_ds():
-    runs = [_cast(**{"solver.ds": ds}) for ds in (0.04, 0.02, 0.01)]
+@pytest.fixture(scope="module")
+def ds_runs():
+    """The benchmark at ds = 0.04, 0.02, 0.01 m on the paper's schedule, up to 0.8 s."""
+    return [_cast(**{"solver.ds": ds}) for ds in (0.04, 0.02, 0.01)]
+
+
+def test_line_shape_converges_in_ds(ds_runs):
+    runs = ds_runs
     for t in TIMES:
         d1, d2 = _distance(runs[0], runs[1], t), _distance(runs[1], runs[2], t)
         assert d1 / d2 >= 2.0, f"t={t}: differences {d1:.4f} then {d2:.4f} m"
     # inextensible: every node spacing stays ds through the loop's formation
     seg = np.hypot(np.diff(runs[2].x, axis=1), np.diff(runs[2].z, axis=1))
     np.testing.assert_allclose(seg, runs[2].s[1] - runs[2].s[0], rtol=1e-9)
+
+
+def _checkerboard(y: np.ndarray) -> float:
+    """Largest odd-even part of a nodal field [nn] relative to its largest value.
+
+    y - (y_(j-1) + 2 y_j + y_(j+1)) / 4 is the whole amplitude of a mode (-1)^j A, but only
+    -ds^2 y'' / 4 for a smooth field.
+    """
+    part = y[1:-1] - 0.25 * (y[:-2] + 2 * y[1:-1] + y[2:])
+    return float(np.max(np.abs(part)) / np.max(np.abs(y)))
+
+
+@pytest.mark.parametrize("field", ["tension", "shear", "curvature"])
+def test_box_scheme_has_no_odd_even_mode(ds_runs, field):
+    """The odd-even part shrinks like ds^2 (a smooth field), not staying put as a spurious
+    checkerboard mode of the centred box scheme would. Between ds = 0.02 and 0.01 m it must
+    at least halve (half the smooth field's order; measured ~4x down to ds = 0.005 m, see
+    docs/validation.md)."""
+    coarse, fine = ds_runs[1], ds_runs[2]
+    for t in (0.55, *TIMES):
+        ic, jf = int(np.argmin(np.abs(coarse.t - t))), int(np.argmin(np.abs(fine.t - t)))
+        ratio = _checkerboard(getattr(coarse, field)[ic]) / _checkerboard(getattr(fine, field)[jf])
+        assert ratio >= 2.0, f"{field} at t={t}: odd-even part shrank only {ratio:.2f}x"
 
 
 def test_line_shape_converges_in_dt():
