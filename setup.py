@@ -24,7 +24,10 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/msg_configs", sorted(glob("msg_configs/*.yaml"))),
+        (
+            "share/" + package_name + "/msg_configs",
+            sorted(glob("msg_configs/*.yaml") + glob("msg_configs/*.csv")),
+        ),
         *_tree_data_files("bags", "share/" + package_name + "/bags"),
     ],
     install_requires=["numpy", "scipy", "PyYAML"],

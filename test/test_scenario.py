@@ -90,3 +90,12 @@ def test_polyline_initial_shape_is_resampled_to_the_line_length():
     np.testing.assert_allclose(seg, sim.model.grid.ds)
     theta = initial_theta(scenario, sim.model.grid.s)
     assert np.cos(theta[0]) == pytest.approx(-1.0)  # a1 = +e2: along -x in REP-103
+
+
+def test_exponents_without_a_dot_or_sign_are_numbers(tmp_path):
+    """PyYAML alone reads 1e9 and 1.0e9 as strings (YAML 1.1); scenarios read them as floats."""
+    (tmp_path / "e.yaml").write_text("line: {youngs_modulus: 5e8}\nfly: {mass: 1.0e-4}\n")
+    scenario = load_scenario(tmp_path / "e.yaml", dict([parse_override("line.density=1.2e3")]))
+    assert scenario.get("line.youngs_modulus") == 5e8
+    assert scenario.get("fly.mass") == 1e-4
+    assert scenario.get("line.density") == 1200.0

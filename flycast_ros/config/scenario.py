@@ -1,6 +1,7 @@
 """Scenario files: what a cast is (line, fly, air, rod-tip motion, solver, schedule, output).
 
-A scenario is YAML (``yaml.safe_load`` only) whose keys are those of :data:`DEFAULTS`; any
+A scenario is YAML (read by :func:`read_yaml`: PyYAML's safe loader) whose keys are those of
+:data:`DEFAULTS`; any
 key left out takes the default, an unknown key or a bad value is an error that names the
 key (``ScenarioError: solver.ds: ...``). Overrides use dotted keys, ``solver.ds=0.01``.
 """
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,6 +110,26 @@ NON_NEGATIVE = {
 }  # fmt: skip
 
 
+class _SafeLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, also reading ``1e9`` and ``1.0e9`` as floats.
+
+    YAML 1.1, which PyYAML follows, makes those strings (it wants ``1.0e+9``); every value
+    of a scenario is SI, where such exponents are the natural way to write E or a fly mass.
+    """
+
+
+_SafeLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def read_yaml(text: str) -> Any:
+    """Parse YAML text safely (no object construction), exponents as in :class:`_SafeLoader`."""
+    return yaml.load(text, Loader=_SafeLoader)  # a SafeLoader subclass: safe
+
+
 class ScenarioError(ValueError):
     """A scenario that cannot be used; the message starts with the offending key."""
 
@@ -144,7 +166,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise ScenarioError(f"{text}: an override must read key=value")
-    return key.strip(), yaml.safe_load(raw)
+    return key.strip(), read_yaml(raw)
 
 
 def load_scenario(
@@ -156,7 +178,7 @@ def load_scenario(
     if path is not None:
         path = Path(path)
         try:
-            data = yaml.safe_load(path.read_text())
+            data = read_yaml(path.read_text())
         except OSError as exc:
             raise ScenarioError(f"scenario file {path}: cannot be read ({exc.strerror})") from exc
         except yaml.YAMLError as exc:
