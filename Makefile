@@ -53,7 +53,7 @@ lint: venv
 
 run: venv
 	@mkdir -p out
-	$(VENV)/bin/flycast_sim msg_configs/benchmark.yaml --out out/benchmark.npz
+	$(PY) scripts/main_job.py --out out
 
 clean:
 	rm -rf out build install log .pytest_cache .ruff_cache *.egg-info

@@ -1,6 +1,6 @@
 # Parameters of flycast_node (ros2 run flycast_ros flycast_node --ros-args --params-file
-# msg_configs/node.yaml). Units SI; frames REP-103. Every parameter is described in
-# flycast_ros/ros/node.py (module docstring: input rules, overload policy).
+# msg_configs/node.yaml). Units SI; frames REP-103. Parameters: flycast_ros/ros/params.py;
+# input rules, stepping and the overload policy: flycast_ros/live.py (module docstring).
 flycast_node:
   ros__parameters:
     # The line, fly, air, solver and schedule come from a scenario file (empty: the
@@ -11,8 +11,13 @@ flycast_node:
     #   scenario: {solver: {ds: 0.02}, schedule: {dt_fine: 0.0005}}
     # (on the command line: -p scenario.solver.ds:=0.02). Changing one at run time
     # rebuilds the line (it is laid out again).
+    # The default here is coarse so that the node keeps up in real time on a small machine
+    # (2 cores: the benchmark cast at about 1.6 times real time in the solver alone): 51
+    # nodes on the 5 m line, fixed 5 ms steps. Finer settings are more accurate and slower;
+    # when the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
-      solver: {ds: 0.05}
+      solver: {ds: 0.1}
+      schedule: {type: fixed, dt: 0.005}
     # Input: geometry_msgs/TwistStamped; the cast plane is the x-z plane of its frame.
     twist_topic: rod_tip/twist
     # Optional geometry_msgs/PoseStamped (motion capture), differentiated to a velocity.
@@ -31,6 +36,7 @@ flycast_node:
     marker_topic: line/marker
     state_topic: line/state
     force_topic: line/rod_tip_force
+    loop_topic: line/loop     # std_msgs/Float64MultiArray, flycast_ros/ros/messages.py LOOP_FIELDS
     frame_id: cast            # origin: the rod tip when input started; axes: the input frame's
     publish_rate: 60.0        # Hz; also the stepping tick
     marker_width: 0.01        # m
@@ -41,3 +47,8 @@ flycast_node:
     # /diagnostics as WARN "cannot keep pace").
     step_budget: 0.6
     max_lag: 0.2
+    # rerun recording (flycast_ros/viz/rerun_log.py): none, rrd[:PATH] (a .rrd file), spawn (a
+    # viewer), connect[:URL] (a running viewer), auto; several joined by ",". Frames are
+    # logged from the tick at most rerun_rate per simulated second, never every solver step.
+    rerun_sink: "none"
+    rerun_rate: 30.0          # Hz of simulated time

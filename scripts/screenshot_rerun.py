@@ -322,17 +322,32 @@ def screenshot_rrd(
         web_port, grpc_port, cdp_port = free_port(), free_port(), free_port()
         stack.enter_context(
             process_group(
-                [rerun_executable(), "--serve-web", str(rrd), "--bind", "127.0.0.1",
-                 "--web-viewer-port", str(web_port), "--port", str(grpc_port)],
+                [
+                    rerun_executable(),
+                    "--serve-web",
+                    str(rrd),
+                    "--bind",
+                    "127.0.0.1",
+                    "--web-viewer-port",
+                    str(web_port),
+                    "--port",
+                    str(grpc_port),
+                ],
                 work / "rerun.log",
             )  # fmt: skip
         )
         wait_http(f"http://127.0.0.1:{web_port}/", deadline)
         stack.enter_context(
             process_group(
-                [chromium, *CHROMIUM_FLAGS, f"--remote-debugging-port={cdp_port}",
-                 "--remote-debugging-address=127.0.0.1", f"--user-data-dir={work / 'profile'}",
-                 f"--window-size={width},{height}", "about:blank"],
+                [
+                    chromium,
+                    *CHROMIUM_FLAGS,
+                    f"--remote-debugging-port={cdp_port}",
+                    "--remote-debugging-address=127.0.0.1",
+                    f"--user-data-dir={work / 'profile'}",
+                    f"--window-size={width},{height}",
+                    "about:blank",
+                ],
                 work / "chromium.log",
             )  # fmt: skip
         )
@@ -395,15 +410,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--height", type=int, default=1000)
     parser.add_argument("--timeout", type=float, default=150.0, help="s, the whole run")
     parser.add_argument("--workdir", help="keep logs and the browser profile here")
-    parser.add_argument("--when", help="URL fragment time, e.g. sim_time@0.8s (not honoured "
-                        "by the 0.41 web viewer for a served file, as far as tried)")
-    parser.add_argument("--time-fraction", type=float,
-                        help="click the time track at this fraction (0 start .. 1 end)")
+    parser.add_argument(
+        "--when",
+        help="URL fragment time, e.g. sim_time@0.8s (not honoured "
+        "by the 0.41 web viewer for a served file, as far as tried)",
+    )
+    parser.add_argument(
+        "--time-fraction",
+        type=float,
+        help="click the time track at this fraction (0 start .. 1 end)",
+    )
     args = parser.parse_args(argv)
     if args.workdir:
         Path(args.workdir).mkdir(parents=True, exist_ok=True)
     shot = screenshot_rrd(
-        args.rrd, args.width, args.height, args.timeout, workdir=args.workdir, when=args.when,
+        args.rrd,
+        args.width,
+        args.height,
+        args.timeout,
+        workdir=args.workdir,
+        when=args.when,
         time_fraction=args.time_fraction,
     )
     Path(args.png).parent.mkdir(parents=True, exist_ok=True)

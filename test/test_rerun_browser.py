@@ -31,9 +31,9 @@ pytestmark = pytest.mark.skipif(
 
 
 def test_tension_colour_mask_knows_the_scale():
-    from flycast_ros.viz.rerun_log import tension_colours
+    from flycast_ros.viz.rerun_log import tension_colours_u8
 
-    ramp = tension_colours(np.array([-1.0, 0.0, 0.5, 1.0, 1.5, 2.0])).reshape(1, -1, 3)
+    ramp = tension_colours_u8(np.array([-1.0, 0.0, 0.5, 1.0, 1.5, 2.0])).reshape(1, -1, 3)
     assert shot_mod.tension_scale_mask(ramp).all()
     others = np.array([[[255, 255, 255], [30, 30, 30], [160, 160, 160], [250, 190, 60]]])
     assert not shot_mod.tension_scale_mask(others).any()  # background, trail, plot colours

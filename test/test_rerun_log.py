@@ -13,7 +13,7 @@ from rerun.chunk import RrdReader
 from flycast_ros.cli.sim import main as flycast_sim
 from flycast_ros.core.loop import loop_history
 from flycast_ros.viz.rerun_log import (
-    COMPRESSION_RGB,
+    COMPRESSION_RGB_U8,
     DEFAULT_CONNECT_URL,
     DEFAULT_RRD,
     RESET_GAP,
@@ -23,7 +23,7 @@ from flycast_ros.viz.rerun_log import (
     parse_sink,
     read_recording,
     segment_tension,
-    tension_colours,
+    tension_colours_u8,
 )
 
 BENCHMARK = Path(__file__).resolve().parents[1] / "msg_configs" / "benchmark.yaml"
@@ -87,7 +87,7 @@ def test_line_and_points_equal_the_npz_frames(benchmark):
         np.testing.assert_allclose(strips[:, 0, 1], -z[i, :-1], **F32)
         np.testing.assert_allclose(strips[:, 1, 1], -z[i, 1:], **F32)
         colours = unpack_rgb(line["LineStrips2D:colors"][i])
-        np.testing.assert_array_equal(colours, tension_colours(segment_tension(tension[i])))
+        np.testing.assert_array_equal(colours, tension_colours_u8(segment_tension(tension[i])))
     for path, node in (("cast/rod_tip", 0), ("cast/fly", -1)):
         pos = np.array([p[0] for p in rec[path]["Points2D:positions"]])
         np.testing.assert_allclose(seconds(rec[path]), t, atol=NS)
@@ -211,14 +211,23 @@ def test_rate_limits_the_frames_and_reset_continues_the_timeline(benchmark, tmp_
 
 
 def test_tension_colour_scale_is_fixed_with_compression_blue():
-    rgb = tension_colours(np.array([-0.5, -1e-9, 0.0, 1.0, 2.0, 5.0]))
+    rgb = tension_colours_u8(np.array([-0.5, -1e-9, 0.0, 1.0, 2.0, 5.0]))
     np.testing.assert_array_equal(
         rgb,
-        [COMPRESSION_RGB, COMPRESSION_RGB, (0, 255, 0), (255, 255, 0), (255, 0, 0), (255, 0, 0)],
+        [
+            COMPRESSION_RGB_U8,
+            COMPRESSION_RGB_U8,
+            (0, 255, 0),
+            (255, 255, 0),
+            (255, 0, 0),
+            (255, 0, 0),
+        ],
     )
-    np.testing.assert_array_equal(tension_colours(np.array([0.5]), full_scale=1.0), [(255, 255, 0)])
+    np.testing.assert_array_equal(
+        tension_colours_u8(np.array([0.5]), full_scale=1.0), [(255, 255, 0)]
+    )
     with pytest.raises(ValueError):
-        tension_colours(np.zeros(1), full_scale=0.0)
+        tension_colours_u8(np.zeros(1), full_scale=0.0)
 
 
 def test_parse_sink(monkeypatch):

@@ -13,8 +13,10 @@ from sensor_msgs.msg import PointField
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker
 
+from flycast_ros.live.cast import snapshot_is_finite
+from flycast_ros.live.tip_input import AxisMap
 from flycast_ros.ros import messages as m
-from flycast_ros.ros.tip_input import AxisMap
+from flycast_ros.viz import colours
 
 
 @dataclass
@@ -51,14 +53,14 @@ def header() -> Header:
 
 
 def test_colour_scale_fixed_points() -> None:
-    rgb = m.tension_colours(np.array([-0.1, 0.0, 1.0, 2.0, 5.0]), full_scale=2.0)
-    np.testing.assert_allclose(rgb[0], m.COMPRESSION_RGB)
+    rgb = colours.tension_colours(np.array([-0.1, 0.0, 1.0, 2.0, 5.0]), full_scale=2.0)
+    np.testing.assert_allclose(rgb[0], colours.COMPRESSION_RGB)
     np.testing.assert_allclose(rgb[1], [0.0, 1.0, 0.0])
     np.testing.assert_allclose(rgb[2], [1.0, 1.0, 0.0])
     np.testing.assert_allclose(rgb[3], [1.0, 0.0, 0.0])
     np.testing.assert_allclose(rgb[4], [1.0, 0.0, 0.0])
     with pytest.raises(ValueError):
-        m.tension_colours(np.zeros(2), full_scale=0.0)
+        colours.tension_colours(np.zeros(2), full_scale=0.0)
 
 
 def test_marker_layout() -> None:
@@ -71,7 +73,7 @@ def test_marker_layout() -> None:
     assert msg.pose.orientation.w == 1.0
     for p, x, z in zip(msg.points, snap.x, snap.z, strict=True):
         assert (p.x, p.y, p.z) == pytest.approx((x, 0.0, z))
-    expected = m.tension_colours(snap.tension, 2.0)
+    expected = colours.tension_colours(snap.tension, 2.0)
     got = np.array([[c.r, c.g, c.b] for c in msg.colors])
     np.testing.assert_allclose(got, expected, rtol=1e-6)
     assert any(t < 0 for t in snap.tension)  # the colour of compression is exercised
@@ -114,11 +116,11 @@ def test_wrench() -> None:
 
 def test_snapshot_is_finite() -> None:
     snap = make_snapshot()
-    assert m.snapshot_is_finite(snap)
+    assert snapshot_is_finite(snap)
     bad = snap.tension.copy()
     bad[3] = math.nan
-    assert not m.snapshot_is_finite(replace(snap, tension=bad))
-    assert not m.snapshot_is_finite(replace(snap, rod_tip_force=np.array([math.inf, 0.0])))
+    assert not snapshot_is_finite(replace(snap, tension=bad))
+    assert not snapshot_is_finite(replace(snap, rod_tip_force=np.array([math.inf, 0.0])))
 
 
 def test_diagnostics() -> None:
@@ -144,7 +146,7 @@ def test_real_core_snapshot_builds_messages() -> None:
     sim = scenario_mod.build_simulator(scenario)
     sim.step(scenario.rod_tip, 0.02)
     snap = sim.snapshot()
-    assert m.snapshot_is_finite(snap)
+    assert snapshot_is_finite(snap)
     cloud = m.cloud_to_array(m.line_state_cloud(snap, header()))
     assert cloud.size == snap.s.size
     np.testing.assert_allclose(cloud["tension"], snap.tension, rtol=1e-5, atol=1e-6)

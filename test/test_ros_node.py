@@ -19,21 +19,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from test_ros_helpers import REPO, coarse_overrides, ros_context, spin_until
 from visualization_msgs.msg import Marker
 
 from flycast_ros.ros import messages
-from flycast_ros.ros.node import (
-    HOLD_RAMP,
-    SKIP_BLEND,
-    FlycastNode,
-    ParameterError,
-    Settings,
-    _SimRodTip,
-    validate_settings,
-)
-from flycast_ros.ros.tip_input import RodTipInput
+from flycast_ros.ros.node import FlycastNode
+from flycast_ros.ros.params import ParameterError, Settings, validate_settings
+from flycast_ros.viz.rerun_log import read_recording
 
 T0 = 1000.0  # s, first input stamp of the tests
 
@@ -68,12 +62,16 @@ class Rig:
         self.states: list[PointCloud2] = []
         self.forces: list[WrenchStamped] = []
         self.diags: list[DiagnosticArray] = []
+        self.loops: list[Float64MultiArray] = []
         self.node.create_subscription(Marker, f"{prefix}line/marker", self.markers.append, 50)
         self.node.create_subscription(PointCloud2, f"{prefix}line/state", self.states.append, 50)
         self.node.create_subscription(
             WrenchStamped, f"{prefix}line/rod_tip_force", self.forces.append, 50
         )
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, 10)
+        self.node.create_subscription(
+            Float64MultiArray, f"{prefix}line/loop", self.loops.append, 50
+        )
 
     def twist(self, t: float, vx: float, vz: float = 0.0, vy: float = 0.0, frame="world") -> None:
         msg = TwistStamped()
@@ -121,11 +119,11 @@ def test_twist_produces_line_outputs() -> None:
     with ros_context() as (ctx, _):
         node, rig, ex = make(ctx)
         try:
-            nn = node.snapshot.s.size
+            nn = node.live.snapshot.s.size
             speed = 2.0
             t_last = stream(ex, rig, T0, T0 + 0.4, lambda t: (speed, 0.0))
             dt = node.scenario.get("schedule.dt")  # the node takes whole steps only
-            assert spin_until(ex, lambda: node.sim.time >= 0.4 - dt - 1e-6, 5.0)
+            assert spin_until(ex, lambda: node.live.sim.time >= 0.4 - dt - 1e-6, 5.0)
             assert spin_until(
                 ex,
                 lambda: any(to_sec(s.header.stamp) >= t_last - dt - 1e-6 for s in rig.states),
@@ -171,7 +169,7 @@ def test_reliable_publisher_is_matched() -> None:
             assert spin_until(ex, lambda: rig.pub.get_subscription_count() > 0, 10.0)
             for k in range(5):
                 rig.twist(T0 + 0.01 * k, 1.0)
-            assert spin_until(ex, lambda: node.buffer.counters.accepted == 5, 5.0)
+            assert spin_until(ex, lambda: node.live.buffer.counters.accepted == 5, 5.0)
         finally:
             cleanup(node, rig, ex)
 
@@ -182,12 +180,12 @@ def test_line_rests_before_input_and_reset_service_lays_it_out() -> None:
         try:
             assert spin_until(ex, lambda: len(rig.states) >= 3, 5.0)
             rest = messages.cloud_to_array(rig.states[-1])
-            assert node.sim.time == 0.0  # not stepped before the first input
+            assert node.live.sim.time == 0.0  # not stepped before the first input
             np.testing.assert_allclose(rest["x"], -rest["s"], atol=1e-5)  # laid out behind
             np.testing.assert_allclose(rest["z"], 0.0, atol=1e-6)
 
             t_last = stream(ex, rig, T0, T0 + 0.3, lambda t: (3.0, 1.0))
-            assert spin_until(ex, lambda: node.buffer.newest_stamp == t_last, 5.0)
+            assert spin_until(ex, lambda: node.live.buffer.newest_stamp == t_last, 5.0)
             # the rod tip (3 m/s for 0.3 s) carries the line's end forward past 0.5 m
             assert spin_until(
                 ex, lambda: messages.cloud_to_array(rig.states[-1])["x"][0] > 0.5, 10.0
@@ -198,7 +196,7 @@ def test_line_rests_before_input_and_reset_service_lays_it_out() -> None:
             future = client.call_async(Trigger.Request())
             assert spin_until(ex, future.done, 5.0)
             assert future.result().success
-            assert node.sim.time == 0.0 and not node.anchored
+            assert node.live.sim.time == 0.0 and not node.live.anchored
             # after the reset, states are stamped with the node's clock again (not T0 + ...)
             assert spin_until(ex, lambda: to_sec(rig.states[-1].header.stamp) > T0 + 1e6, 5.0)
             after = messages.cloud_to_array(rig.states[-1])
@@ -237,9 +235,9 @@ def test_yaml_parameters_are_honoured(tmp_path: Path) -> None:
         try:
             assert node.settings.frame_id == "rod_base"
             assert node.settings.publish_rate == 25.0
-            assert node.buffer.max_speed == 12.5
+            assert node.live.buffer.max_speed == 12.5
             assert node.scenario.get("line.length") == 1.0
-            assert node.snapshot.s.size == 11  # 1 m at ds 0.1
+            assert node.live.snapshot.s.size == 11  # 1 m at ds 0.1
             assert node.tick_timer.timer_period_ns == 40_000_000
             assert spin_until(ex, lambda: len(got) >= 2, 5.0)
             assert got[-1].header.frame_id == "rod_base" and len(got[-1].points) == 11
@@ -291,6 +289,9 @@ def test_shipped_node_yaml_is_valid() -> None:
         ("frame_id", 5),
         ("publish_rate", "fast"),
         ("pose_enabled", "yes"),
+        ("loop_topic", ""),
+        ("rerun_sink", "film:out/x.rrd"),
+        ("rerun_rate", 0.0),
     ],
 )
 def test_bad_parameters_refused_at_start(name: str, value: object) -> None:
@@ -323,10 +324,10 @@ def test_bad_parameters_refused_at_run_time_good_ones_applied() -> None:
             assert ok.successful and node.settings.max_lag == 0.5
             (ok,) = node.set_parameters([Parameter("publish_rate", value=20.0)])
             assert ok.successful and node.tick_timer.timer_period_ns == 50_000_000
-            nn = node.snapshot.s.size
+            nn = node.live.snapshot.s.size
             (ok,) = node.set_parameters([Parameter("scenario.solver.ds", value=0.05)])
             assert ok.successful
-            assert node.snapshot.s.size == 2 * nn - 1  # 2 m line rebuilt at ds 0.05
+            assert node.live.snapshot.s.size == 2 * nn - 1  # 2 m line rebuilt at ds 0.05
         finally:
             node.destroy_node()
 
@@ -349,8 +350,8 @@ def test_bad_input_dropped_counted_and_reported() -> None:
             rig.twist(T0 + 0.02, 500.0)
             rig.twist(T0 - 0.005, 1.0)  # late: older than the newest accepted
             rig.twist(T0 + 0.03, 1.0)
-            assert spin_until(ex, lambda: node.counts["received"] == 5, 5.0)
-            c = node.buffer.counters
+            assert spin_until(ex, lambda: node.live.counts["received"] == 5, 5.0)
+            c = node.live.buffer.counters
             assert (c.accepted, c.non_finite, c.too_fast, c.late) == (2, 1, 1, 1)
 
             def input_status():
@@ -383,22 +384,23 @@ def test_input_gap_holds_rod_tip_and_line_keeps_moving() -> None:
         node, rig, ex = make(ctx, input_timeout=0.1)
         try:
             stream(ex, rig, T0, T0 + 0.2, lambda t: (2.0, 0.0))
-            assert spin_until(ex, lambda: node.sim.time >= 0.2 - 1e-6, 5.0)
-            tip_x = node.snapshot.x[0]
-            t_stop = node.sim.time
+            assert spin_until(ex, lambda: node.live.sim.time >= 0.2 - 1e-6, 5.0)
+            tip_x = node.live.snapshot.x[0]
+            t_stop = node.live.sim.time
             # no input: the simulation follows the clock with the rod tip held still
-            assert spin_until(ex, lambda: node.sim.time > t_stop + 0.3, 5.0)
-            assert node.rod_tip.holding
-            np.testing.assert_allclose(node.snapshot.tip_velocity, 0.0, atol=1e-9)
+            assert spin_until(ex, lambda: node.live.sim.time > t_stop + 0.3, 5.0)
+            assert node.live.rod_tip.holding
+            np.testing.assert_allclose(node.live.snapshot.tip_velocity, 0.0, atol=1e-9)
             # the tip stopped within the hold ramp: at most 2 m/s * HOLD_RAMP / 2 further
-            assert tip_x <= node.snapshot.x[0] <= tip_x + 0.06
-            level, msg, _ = node.simulation_status(time.monotonic())
+            assert tip_x <= node.live.snapshot.x[0] <= tip_x + 0.06
+            level, msg, _ = node.live.simulation_status(time.monotonic())
             assert level == DiagnosticStatus.WARN and "held" in msg
             # input resumes (stamps continue on the input clock): back to following it
-            t_resume = node.sim.time + node.rod_tip.offset + 0.05  # the input clock ran on
+            # the input clock ran on
+            t_resume = node.live.sim.time + node.live.rod_tip.offset + 0.05
             stream(ex, rig, t_resume, t_resume + 0.1, lambda t: (1.0, 0.0))
-            assert spin_until(ex, lambda: not node.rod_tip.holding, 2.0)
-            level, msg, _ = node.simulation_status(time.monotonic())
+            assert spin_until(ex, lambda: not node.live.rod_tip.holding, 2.0)
+            level, msg, _ = node.live.simulation_status(time.monotonic())
             assert level == DiagnosticStatus.OK, msg
         finally:
             cleanup(node, rig, ex)
@@ -409,13 +411,13 @@ def test_jump_back_in_stamps_resets_line() -> None:
         node, rig, ex = make(ctx)
         try:
             stream(ex, rig, T0, T0 + 0.2, lambda t: (2.0, 0.0))
-            assert spin_until(ex, lambda: node.sim.time > 0.15, 5.0)
-            resets = node.counts["resets"]
+            assert spin_until(ex, lambda: node.live.sim.time > 0.15, 5.0)
+            resets = node.live.counts["resets"]
             rig.twist(T0 - 10.0, 0.5)  # a bag restarted from its beginning
-            assert spin_until(ex, lambda: node.counts["resets"] == resets + 1, 5.0)
-            assert node.buffer.newest_stamp == pytest.approx(T0 - 10.0)
-            assert node.rod_tip.offset == pytest.approx(T0 - 10.0)
-            assert node.buffer.counters.jump_back == 1
+            assert spin_until(ex, lambda: node.live.counts["resets"] == resets + 1, 5.0)
+            assert node.live.buffer.newest_stamp == pytest.approx(T0 - 10.0)
+            assert node.live.rod_tip.offset == pytest.approx(T0 - 10.0)
+            assert node.live.buffer.counters.jump_back == 1
         finally:
             cleanup(node, rig, ex)
 
@@ -426,9 +428,9 @@ def test_overload_skips_input_and_reports_it() -> None:
         node, rig, ex = make(ctx, step_budget=0.01, max_lag=0.05, publish_rate=50.0)
         try:
             stream(ex, rig, T0, T0 + 0.6, lambda t: (1.0, 0.0), rate=500.0)
-            level, msg, values = node.simulation_status(time.monotonic())
-            assert node.counts["skips"] > 0 and node.skipped_total > 0.0
-            lag = node.buffer.newest_stamp - (node.sim.time + node.rod_tip.offset)
+            level, msg, values = node.live.simulation_status(time.monotonic())
+            assert node.live.counts["skips"] > 0 and node.live.skipped_total > 0.0
+            lag = node.live.buffer.newest_stamp - (node.live.sim.time + node.live.rod_tip.offset)
             assert lag <= 0.05 + 0.6  # bounded: never the whole input behind
             assert level == DiagnosticStatus.WARN and "keep pace" in msg
             assert values["skipped_input"] > 0.0
@@ -453,8 +455,8 @@ def test_sim_time_from_clock_is_followed() -> None:
                 set_clock(500.0 + 0.005 * k)
                 rig.twist(0.0, 1.0)
                 ex.spin_once(timeout_sec=0.005)
-            assert spin_until(ex, lambda: node.counts["zero_stamp"] == 20, 5.0)
-            assert 500.0 <= node.buffer.newest_stamp <= 500.1
+            assert spin_until(ex, lambda: node.live.counts["zero_stamp"] == 20, 5.0)
+            assert 500.0 <= node.live.buffer.newest_stamp <= 500.1
             # /clock runs on with no input: the line follows /clock, not the wall clock
             clock = 500.1
             deadline = time.monotonic() + 30.0
@@ -468,26 +470,49 @@ def test_sim_time_from_clock_is_followed() -> None:
                 ex.spin_once(timeout_sec=0.01)
             last = to_sec(rig.states[-1].header.stamp)
             assert 500.3 < last <= clock + 1e-6  # stamps follow /clock (wall time is ~1.8e9)
-            assert node.rod_tip.holding
+            assert node.live.rod_tip.holding
         finally:
             cleanup(node, rig, ex)
 
 
-def test_sim_rod_tip_skip_blends_and_hold_ramps() -> None:
-    buf = RodTipInput()
-    for k in range(101):  # vx = 10 t on input times 0 .. 1 s
-        buf.add(0.01 * k, 10.0 * 0.01 * k, 0.0)
-    tip = _SimRodTip(buf)
-    assert tip.velocity(0.2)[0] == pytest.approx(2.0)
-    tip.skip(0.2, 0.5)  # continue at input time 0.7 from simulation time 0.2
-    assert tip.velocity(0.2)[0] == pytest.approx(2.0)  # no jump at the skip
-    mid = 0.2 + SKIP_BLEND / 2
-    assert tip.velocity(mid)[0] == pytest.approx(0.5 * 2.0 + 0.5 * 10.0 * (mid + 0.5))
-    assert tip.velocity(0.2 + SKIP_BLEND)[0] == pytest.approx(10.0 * (0.7 + SKIP_BLEND))
-    tip.expire_blend(0.2 + SKIP_BLEND)
-    assert tip._blend is None
-    # held still past the newest input (input time 1.0 = simulation time 0.5)
-    assert tip.velocity(0.6)[0] == pytest.approx(10.0)  # not holding: last value
-    tip.holding = True
-    assert tip.velocity(0.5 + HOLD_RAMP / 2)[0] == pytest.approx(5.0)
-    assert tip.velocity(0.5 + HOLD_RAMP)[0] == pytest.approx(0.0)
+def test_line_loop_published_with_each_state() -> None:
+    with ros_context() as (ctx, _):
+        node, rig, ex = make(ctx)
+        try:
+            stream(ex, rig, T0, T0 + 0.3, lambda t: (2.0, 0.0))
+            assert spin_until(ex, lambda: len(rig.loops) > 5 and len(rig.states) > 5, 5.0)
+            assert spin_until(ex, lambda: rig.loops[-1].data[0] > T0 + 0.2, 5.0)
+            state_stamps = {round(to_sec(s.header.stamp), 6) for s in rig.states}
+            for msg in rig.loops:
+                (dim,) = msg.layout.dim
+                assert dim.label == ",".join(messages.LOOP_FIELDS) and dim.size == 7
+                assert len(msg.data) == 7 and math.isfinite(msg.data[0])
+            # every loop message carries the stamp of a published line state
+            assert {round(m.data[0], 6) for m in rig.loops} & state_stamps
+            # a 2 m line dragged forward at 2 m/s does not fold: no loop, NaN metrics
+            assert all(math.isnan(v) for v in rig.loops[-1].data[1:6])
+        finally:
+            cleanup(node, rig, ex)
+
+
+def test_rerun_recording_at_its_rate_with_resets(tmp_path: Path) -> None:
+    rrd = tmp_path / "live.rrd"
+    with ros_context() as (ctx, _):
+        node, rig, ex = make(ctx, rerun_sink=f"rrd:{rrd}", rerun_rate=20.0)
+        try:
+            stream(ex, rig, T0, T0 + 0.4, lambda t: (2.0, 0.0))
+            assert spin_until(ex, lambda: node.live.sim.time > 0.35, 5.0)
+            node.live.reset("~/reset service")
+            stream(ex, rig, T0 + 10.0, T0 + 10.2, lambda t: (1.0, 0.0))
+            assert spin_until(ex, lambda: node.live.sim.time > 0.15, 5.0)
+            steps = node.live.counts["steps"]
+            level, _, values = node.live.simulation_status(time.monotonic())
+            assert values["frames_recorded"] > 5 and values["recording_total"] > 0.0
+        finally:
+            cleanup(node, rig, ex)  # destroy_node flushes and closes the recording
+    data = read_recording(rrd)
+    frames = data["cast/line"]["sim_time"]
+    assert frames == sorted(frames)
+    # at most 20 frames per simulated second (two casts: 0.4 s, 0.2 s), never every step
+    assert 8 <= len(frames) <= 20 * 0.6 + 4 < steps
+    assert any("~/reset service" in str(v) for v in data["events"]["TextLog:text"])

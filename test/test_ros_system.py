@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
@@ -20,6 +21,7 @@ from test_ros_helpers import REPO, coarse_overrides, ros_context, spin_until
 
 from flycast_ros.ros import messages
 from flycast_ros.ros.play import load_bag
+from flycast_ros.viz.rerun_log import read_recording
 
 MODULES = {"flycast_node": "flycast_ros.ros.node", "flycast_play": "flycast_ros.ros.play"}
 
@@ -162,6 +164,54 @@ def test_node_process_stops_cleanly_on_sigterm(tmp_path: Path) -> None:
             listener.destroy_node()
     text = log.read_text()
     assert "Traceback" not in text and "received 0 input messages" in text
+
+
+def test_node_process_sigterm_during_a_cast_leaves_a_readable_recording(tmp_path: Path) -> None:
+    rrd = tmp_path / "node.rrd"
+    params = [x for k, v in coarse_overrides().items() for x in ("-p", f"scenario.{k}:={v}")]
+    params += ["-p", f"rerun_sink:=rrd:{rrd}", "-p", "max_lag:=30.0"]
+    with ros_context() as (ctx, domain_id):
+        env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "PYTHONPATH": str(REPO)}
+        rig = Node("rig", context=ctx)
+        pub = rig.create_publisher(TwistStamped, "/rod_tip/twist", 100)
+        states: list[PointCloud2] = []
+        rig.create_subscription(PointCloud2, "/line/state", states.append, 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(rig)
+        log = tmp_path / "node.log"
+        proc = subprocess.Popen(
+            [*ros2_run_command("flycast_node"), "--ros-args", *params],
+            env=env,
+            stderr=log.open("w"),
+            start_new_session=True,
+        )
+        try:
+            assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), log.read_text()
+            assert spin_until(ex, lambda: len(states) > 0, 10.0)
+            t0_wall, stamp0 = time.monotonic(), 1000.0
+            for k in range(200):  # 0.8 s of a 2 m/s drag at 250 Hz, in real time
+                msg = TwistStamped()
+                t = stamp0 + k / 250.0
+                msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int((t % 1) * 1e9)
+                msg.twist.linear.x = 2.0
+                pub.publish(msg)
+                while time.monotonic() < t0_wall + (k + 1) / 250.0:
+                    ex.spin_once(timeout_sec=0.002)
+            proc.send_signal(signal.SIGTERM)  # during the cast: input is still arriving
+            t_stop = time.monotonic()
+            assert proc.wait(timeout=5.0) == 0
+            assert time.monotonic() - t_stop < 2.0
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+            ex.shutdown(timeout_sec=1.0)
+            rig.destroy_node()
+    assert "Traceback" not in log.read_text()
+    data = read_recording(rrd)
+    sim_times = [t * 1e-9 for t in data["cast/line"]["sim_time"]]
+    assert len(sim_times) >= 10 and sim_times[-1] > 0.3  # frames through the cast
+    assert np.isfinite(data["tension/rod_tip"]["Scalars:scalars"][-1][0])
 
 
 def test_node_process_refuses_bad_parameter() -> None:

@@ -138,6 +138,11 @@ class Simulator:
         """
         return GeneralizedTrapezoid(1.0) if self.time == 0.0 else self.scheme
 
+    def next_dt(self, rod_tip: RodTipMotion) -> float:
+        """Size (s) of the step the schedule would take next, before any retry (a live driver
+        takes only whole steps: it waits until its input covers this one)."""
+        return float(self.schedule.propose(self.time, rod_tip))
+
     def step(self, rod_tip: RodTipMotion, t_max: float | None = None) -> StepReport:
         """Take one step on the schedule, not past ``t_max`` (s); retried smaller on failure."""
         dt = self.schedule.propose(self.time, rod_tip)

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flycast_ros.ros.tip_input import finite_difference_velocity
+from flycast_ros.live.tip_input import finite_difference_velocity
 
 DEFAULT_START_TIME = 1767225600.0
 """s since the epoch: 2026-01-01T00:00:00Z, the first header stamp of a written bag."""

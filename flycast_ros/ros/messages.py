@@ -5,14 +5,10 @@ or anything with the same fields) plus a ``std_msgs/Header`` and returns a messa
 the node stays thin and the message layout can be tested without DDS.
 
 Frames: the core's line lives in the cast plane, REP-103 (x forward, z up), origin at the
-rod tip's start. An :class:`~flycast_ros.ros.tip_input.AxisMap` places that plane in the
+rod tip's start. An :class:`~flycast_ros.live.tip_input.AxisMap` places that plane in the
 published frame (by default cast-plane x -> frame x, cast-plane z -> frame z, y = 0).
 
-Tension colour scale of ``line/marker`` (fixed, so colours mean the same in every frame):
-
-* compression (tension < 0): blue ``(0.2, 0.4, 1.0)``;
-* tension 0 .. ``full_scale`` N: green ``(0, 1, 0)`` -> yellow ``(1, 1, 0)`` at half scale ->
-  red ``(1, 0, 0)`` at full scale, linear in between, clamped to red above full scale.
+``line/marker`` is coloured by tension on the fixed scale of :mod:`flycast_ros.viz.colours`.
 """
 
 from __future__ import annotations
@@ -24,20 +20,27 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, WrenchStamped
 from sensor_msgs.msg import PointCloud2, PointField
-from std_msgs.msg import ColorRGBA, Header
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension
 from visualization_msgs.msg import Marker
 
-from flycast_ros.ros.tip_input import AxisMap
-
-COMPRESSION_RGB = (0.2, 0.4, 1.0)
-"""Colour of points under compression (tension < 0)."""
-
-DEFAULT_TENSION_FULL_SCALE = 2.0
-"""N; tension drawn red. A 5-weight line's tension peaks near 1-2 N at the rod tip."""
+from flycast_ros.core.loop import LoopState
+from flycast_ros.live.tip_input import AxisMap
+from flycast_ros.viz.colours import TENSION_FULL_SCALE, tension_colours
 
 STATE_FIELDS = ("x", "y", "z", "s", "tension", "shear", "curvature")
 """Fields of ``line/state``, all float32, in this order: position (m) in the published frame,
 arc length from the rod tip (m), tension (N, > 0 pulling), shear (N), curvature (1/m)."""
+
+
+LOOP_FIELDS = ("stamp", "front_x", "front_z", "front_s", "height", "forward_speed",
+               "turnover_time")  # fmt: skip
+"""Elements of ``line/loop`` (std_msgs/Float64MultiArray, one dimension labelled with these
+names joined by ","), in this order: the input time of the line state (s, the stamp of the
+``line/state`` it belongs to; the message has no header), the loop front's position in the
+cast plane of ``frame_id`` (forward, up; m) and arc length from the rod tip (m), the loop
+height (m) and forward speed (m/s), and the turnover time (s of simulated time since the
+cast's first input). NaN where undefined: no loop, no speed yet, not turned over yet.
+Definitions: :mod:`flycast_ros.core.loop`."""
 
 
 class Snapshot(Protocol):
@@ -53,35 +56,13 @@ class Snapshot(Protocol):
     rod_tip_force: np.ndarray
 
 
-def snapshot_is_finite(snap: Snapshot) -> bool:
-    """True when every published quantity of ``snap`` is finite (never publish garbage)."""
-    arrays = (snap.s, snap.x, snap.z, snap.tension, snap.shear, snap.curvature, snap.rod_tip_force)
-    return all(bool(np.all(np.isfinite(np.asarray(a, dtype=float)))) for a in arrays)
-
-
-def tension_colours(
-    tension: np.ndarray, full_scale: float = DEFAULT_TENSION_FULL_SCALE
-) -> np.ndarray:
-    """RGB colours [n, 3] in 0..1 for tensions [n] (N) on the module's fixed scale."""
-    if not full_scale > 0.0:
-        raise ValueError(f"full_scale must be positive, got {full_scale}")
-    tension = np.asarray(tension, dtype=float)
-    u = np.clip(tension / full_scale, 0.0, 1.0)
-    rgb = np.empty((tension.size, 3))
-    rgb[:, 0] = np.clip(2.0 * u, 0.0, 1.0)
-    rgb[:, 1] = np.clip(2.0 * (1.0 - u), 0.0, 1.0)
-    rgb[:, 2] = 0.0
-    rgb[tension < 0.0] = COMPRESSION_RGB
-    return rgb
-
-
 def line_marker(
     snap: Snapshot,
     header: Header,
     axes: AxisMap | None = None,
     *,
     width: float = 0.01,
-    full_scale: float = DEFAULT_TENSION_FULL_SCALE,
+    full_scale: float = TENSION_FULL_SCALE,
     ns: str = "flycast_line",
     marker_id: int = 0,
 ) -> Marker:
@@ -203,4 +184,25 @@ def diagnostics_array(header: Header, statuses: Iterable[DiagnosticStatus]) -> D
     msg = DiagnosticArray()
     msg.header = header
     msg.status = list(statuses)
+    return msg
+
+
+def header(t: float, frame_id: str) -> Header:
+    """A ``std_msgs/Header`` stamped ``t`` (s, clamped at 0) in ``frame_id``."""
+    ns = max(0, int(round(t * 1e9)))
+    msg = Header(frame_id=frame_id)
+    msg.stamp.sec, msg.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return msg
+
+
+def loop_metrics(
+    stamp: float, loop: LoopState, forward_speed: float, turnover_time: float
+) -> Float64MultiArray:
+    """The ``line/loop`` message (:data:`LOOP_FIELDS`) of one line state."""
+    data = [stamp, loop.front_x, loop.front_z, loop.front_s, loop.height, forward_speed,
+            turnover_time]  # fmt: skip
+    msg = Float64MultiArray(data=[float(v) for v in data])
+    msg.layout.dim = [
+        MultiArrayDimension(label=",".join(LOOP_FIELDS), size=len(LOOP_FIELDS), stride=1)
+    ]
     return msg

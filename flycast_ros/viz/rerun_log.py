@@ -12,8 +12,7 @@ Entity paths
 Line view (``/cast``; drawing coordinates, see below):
 
 * ``cast/line`` -- LineStrips2D, one two-point strip per segment between neighbouring nodes,
-  each coloured by its tension (the mean of its two nodes) on :data:`the tension scale
-  <TENSION_FULL_SCALE>`;
+  each coloured by its tension (the mean of its two nodes) on the tension scale;
 * ``cast/rod_tip``, ``cast/fly`` -- Points2D, the first and the last node;
 * ``cast/rod_tip_trail`` -- LineStrips2D, one strip: the rod tip's path so far (the logged
   frames, at most ``trail_length`` of them);
@@ -44,12 +43,9 @@ rerun's 2-D views have y pointing down and no setting to turn it, so the ``cast/
 are logged at (x, -z): view x = x (forward), view y = -z, which draws z up as up. The series
 are not changed.
 
-Tension colour scale (fixed, the same as the node's ``line/marker``)
-----------------------------------------------------------------------
-* compression (tension < 0): blue ``(51, 102, 255)``;
-* 0 .. ``full_scale`` (default :data:`TENSION_FULL_SCALE` = 2 N): green ``(0, 255, 0)`` ->
-  yellow ``(255, 255, 0)`` at half scale -> red ``(255, 0, 0)`` at full scale, linear in
-  between, red above.
+Tension colour scale
+--------------------
+The fixed scale of :mod:`flycast_ros.viz.colours`, the same as the node's ``line/marker``.
 
 Sinks
 -----
@@ -74,16 +70,13 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from flycast_ros.core.loop import NO_LOOP, LoopHistory, LoopState, LoopTracker, loop_history
+from flycast_ros.viz.colours import COMPRESSION_RGB, TENSION_FULL_SCALE, tension_colours
 
 APPLICATION_ID = "flycast_ros"
 DEFAULT_RRD = "out/flycast.rrd"
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 DEFAULT_SPAWN_PORT = 9876
 
-TENSION_FULL_SCALE = 2.0
-"""N; tension drawn red (a 5-weight line's tension peaks near 1-2 N at the rod tip)."""
-COMPRESSION_RGB = (51, 102, 255)
-"""Colour of segments under compression (tension < 0)."""
 ROD_TIP_RGB = (160, 32, 240)
 FLY_RGB = (255, 0, 255)
 TRAIL_RGB = (160, 160, 160)
@@ -113,18 +106,13 @@ SERIES: dict[str, tuple[str, tuple[int, int, int]]] = {
 """Every series entity: its legend name and colour."""
 
 
-def tension_colours(tension: np.ndarray, full_scale: float = TENSION_FULL_SCALE) -> np.ndarray:
-    """RGB colours [n, 3] (uint8) of tensions [n] (N) on the fixed scale of the module doc."""
-    if not full_scale > 0.0:
-        raise ValueError(f"full_scale must be positive, got {full_scale}")
-    tension = np.asarray(tension, dtype=float)
-    u = np.clip(tension / full_scale, 0.0, 1.0)
-    rgb = np.zeros((tension.size, 3))
-    rgb[:, 0] = np.clip(2.0 * u, 0.0, 1.0)
-    rgb[:, 1] = np.clip(2.0 * (1.0 - u), 0.0, 1.0)
-    out = np.round(255.0 * rgb).astype(np.uint8)
-    out[tension < 0.0] = COMPRESSION_RGB
-    return out
+COMPRESSION_RGB_U8 = tuple(int(round(255 * c)) for c in COMPRESSION_RGB)
+"""The compression colour as rerun's 0-255 components."""
+
+
+def tension_colours_u8(tension: np.ndarray, full_scale: float = TENSION_FULL_SCALE) -> np.ndarray:
+    """RGB colours [n, 3] (uint8) of tensions [n] (N) on the shared scale."""
+    return np.round(255.0 * tension_colours(tension, full_scale)).astype(np.uint8)
 
 
 def pack_rgb(rgb: np.ndarray) -> np.ndarray:
@@ -400,7 +388,7 @@ class CastLogger:
             "info/colour_scale",
             rr.TextDocument(
                 f"Line colour = tension (mean of a segment's two nodes), fixed scale: "
-                f"compression (< 0 N) blue {COMPRESSION_RGB}; 0 N green (0, 255, 0), "
+                f"compression (< 0 N) blue {tuple(COMPRESSION_RGB_U8)}; 0 N green (0, 255, 0), "
                 f"{fs / 2:g} N yellow (255, 255, 0), {fs:g} N and above red (255, 0, 0), "
                 f"linear in between. Drawn at (x, -z): x forward, z up drawn up."
             ),
@@ -485,7 +473,7 @@ class CastLogger:
         # Only what changes is logged per frame; colours and radii are static (_log_static).
         p = to_view(x, z)
         segments = np.stack((p[:-1], p[1:]), axis=1)
-        colours = pack_rgb(tension_colours(segment_tension(tension), self.full_scale))
+        colours = pack_rgb(tension_colours_u8(segment_tension(tension), self.full_scale))
         rec = self.rec
         rec.log("cast/line", rr.LineStrips2D.from_fields(strips=segments, colors=colours))
         rec.log("cast/rod_tip", rr.Points2D.from_fields(positions=p[:1]))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from flycast_ros.ros.tip_input import (
+from flycast_ros.live.tip_input import (
     AddResult,
     AxisMap,
     PoseDifferentiator,

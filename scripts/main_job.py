@@ -1,0 +1,300 @@
+"""The main job (``make run``): the benchmark bag replayed over DDS into flycast_node.
+
+What it does, with no display needed:
+
+1. isolates ROS: its own domain id (``--domain-id``), discovery limited to this host, ROS
+   logs in a temporary folder (kept and named only if something fails);
+2. starts ``flycast_node`` as its own process, found the way ``ros2 run flycast_ros
+   flycast_node`` finds it (the ament index's package prefix, then ``lib/flycast_ros/``),
+   with ``msg_configs/node.yaml`` and the rerun sink ``rrd:OUT/flycast.rrd``;
+3. once the node publishes, starts ``flycast_play BAG`` (real time) the same way, and
+   listens (this process) to the input, ``line/state`` and ``/diagnostics``;
+4. after the bag and the node's input time-out, takes the node's last diagnostics, stops
+   the node (SIGINT; it flushes the recording) and the player, each in its own process
+   group, and reads the recording back;
+5. writes ``OUT/summary.json`` and prints a short human summary.
+
+summary.json (SI units)
+-----------------------
+``simulated_seconds``: the node's simulated time at its last diagnostics (from the first
+input on; after the bag ends the node goes on simulating the line with the rod tip held
+still). ``wall_seconds``: wall time from the first input message to those diagnostics.
+``real_time_factor``: their ratio (1.0: the simulation kept pace with the input; less: it
+skipped input, ``skipped_input_seconds``). ``solver_speed``: simulated seconds per second
+of the node's stepping (above 1: headroom). ``input_messages_received`` and
+``state_messages_published``: the node's counts at its last diagnostics;
+``state_messages_received``: line states this job received. ``peak_rod_tip_tension``:
+largest tension at the rod-tip node over the received line states (N);
+``peak_rod_tip_force``: the node's largest line pull on the rod tip (N). ``recording``: the
+.rrd file, its line frames, the node's logging cost per frame (s) and its share of wall
+time. The node's and the player's console output go to ``OUT/node.log`` and
+``OUT/play.log``. Exit status 0 when all went well, 1 otherwise (the reason on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_BAG = REPO / "bags" / "benchmark"
+DEFAULT_PARAMS = REPO / "msg_configs" / "node.yaml"
+TAIL = 1.5
+"""s waited after the bag ends: the node's input time-out (0.25 s), a diagnostics period
+and margin, so that the last diagnostics count every input message."""
+
+
+class JobError(RuntimeError):
+    """The job cannot go on; the message says why."""
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--bag", type=Path, default=DEFAULT_BAG, help="rosbag2 to replay")
+    p.add_argument("--out", type=Path, default=REPO / "out", help="folder of the results")
+    p.add_argument("--params", type=Path, default=DEFAULT_PARAMS, help="node parameters YAML")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="NAME:=VALUE", help="node parameter"
+    )
+    p.add_argument("--domain-id", type=int, default=200 + os.getpid() % 30)
+    p.add_argument("--timeout", type=float, default=120.0, help="s for the whole job")
+    return p.parse_args(argv)
+
+
+def isolate(domain_id: int) -> Path:
+    """Set this process's (and its children's) ROS environment; returns the log folder."""
+    log_dir = Path(tempfile.mkdtemp(prefix="flycast_main_job_log_"))
+    os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_LOG_DIR"] = str(log_dir)
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if sys.prefix not in prefixes:  # the venv is the package's ament prefix (make venv)
+        os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join([sys.prefix, *prefixes])
+    return log_dir
+
+
+def executable(name: str) -> Path:
+    """``<package prefix>/lib/flycast_ros/NAME``, as ``ros2 run flycast_ros NAME`` finds it."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        path = Path(get_package_prefix("flycast_ros")) / "lib" / "flycast_ros" / name
+    except PackageNotFoundError as exc:
+        raise JobError("flycast_ros is not in the ament index: run `make venv`") from exc
+    if not os.access(path, os.X_OK):
+        raise JobError(f"{path} is missing: run `make venv`")
+    return path
+
+
+def stop(proc: subprocess.Popen, timeout: float = 5.0) -> int:
+    """SIGINT to the process group, SIGKILL if it has not ended in ``timeout`` s."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            return proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+    return proc.wait()
+
+
+class Listener:
+    """This job's node: counts the line states and keeps the last diagnostics.
+
+    The wall time of the first input is read off the line states: the first one stamped at
+    or after the bag's first stamp ``t_first`` (s), received at wall time w with stamp t,
+    places it at w - (t - t_first). (Listening to the input itself would race flycast_play's
+    discovery: it waits for the node's subscription only.)
+    """
+
+    def __init__(self, domain_id: int, t_first: float) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import PointCloud2
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("flycast_main_job", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.t_first, self.first_input_wall = t_first, None
+        self.states, self.peak_tension = 0, float("-inf")
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.diagnostics_wall = 0.0
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(PointCloud2, "/line/state", self._on_state, reliable)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+
+    def _on_state(self, msg: Any) -> None:
+        from flycast_ros.ros.messages import cloud_to_array
+
+        self.states += 1
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if self.first_input_wall is None and self.t_first <= stamp < self.t_first + 60.0:
+            self.first_input_wall = time.monotonic() - (stamp - self.t_first)
+        self.peak_tension = max(self.peak_tension, float(cloud_to_array(msg)["tension"][0]))
+
+    def _on_diag(self, msg: Any) -> None:
+        statuses = {st.name.rsplit(": ", 1)[-1]: st for st in msg.status}
+        if {"simulation", "input"} <= statuses.keys():
+            self.diagnostics = {
+                name: {v.key: v.value for v in st.values} for name, st in statuses.items()
+            }
+            self.diagnostics["simulation"]["message"] = statuses["simulation"].message
+            self.diagnostics_wall = time.monotonic()
+
+    def spin_until(self, done, deadline: float, what: str) -> None:
+        """Spin until ``done()`` or the monotonic ``deadline``, then :class:`JobError`."""
+        while not done():
+            if time.monotonic() > deadline:
+                raise JobError(f"timed out waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """Steps 2-4 of the module docstring; returns the summary."""
+    from flycast_ros.ros.play import PlayError, load_bag
+    from flycast_ros.viz.rerun_log import read_recording
+
+    deadline = time.monotonic() + args.timeout
+    out = args.out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    rrd = out / "flycast.rrd"
+    rrd.unlink(missing_ok=True)
+    try:
+        bag = load_bag(args.bag)
+    except PlayError as exc:
+        raise JobError(f"bag {args.bag}: {exc}") from exc
+    node_cmd = [
+        str(executable("flycast_node")), "--ros-args", "--params-file", str(args.params),
+        "-p", f"rerun_sink:=rrd:{rrd}", "-p", "diagnostics_period:=0.5",
+        *[x for value in args.set for x in ("-p", value)],
+    ]  # fmt: skip
+    play_cmd = [str(executable("flycast_play")), str(args.bag), "--wait-for-subscribers", "20"]
+    listener = Listener(args.domain_id, bag.records[0][0] * 1e-9)
+    node_log, play_log = (out / "node.log").open("w"), (out / "play.log").open("w")
+    node = subprocess.Popen(node_cmd, stderr=node_log, stdout=node_log, start_new_session=True)
+    play = None
+    try:
+        listener.spin_until(lambda: listener.states > 0 or node.poll() is not None, deadline,
+                            "the node's first line state")  # fmt: skip
+        if node.poll() is not None:
+            raise JobError(f"flycast_node exited with status {node.returncode}")
+        play = subprocess.Popen(play_cmd, stderr=play_log, stdout=play_log, start_new_session=True)
+        listener.spin_until(lambda: play.poll() is not None, deadline, "flycast_play")
+        if play.returncode != 0:
+            raise JobError(f"flycast_play exited with status {play.returncode}")
+        tail_end = time.monotonic() + TAIL
+        listener.spin_until(
+            lambda: (
+                listener.diagnostics_wall > tail_end
+                and float(listener.diagnostics["simulation"]["lag"]) == 0.0
+            ),
+            deadline,
+            "the node to take in the whole bag",
+        )
+        if listener.first_input_wall is None:
+            raise JobError("no line state of the cast arrived")
+        sim, inp = listener.diagnostics["simulation"], listener.diagnostics["input"]
+        final_wall = listener.diagnostics_wall
+    finally:
+        node_status = stop(node)
+        if play is not None:
+            stop(play)
+        listener.close()
+        node_log.close()
+        play_log.close()
+    if node_status != 0:
+        raise JobError(f"flycast_node exited with status {node_status} when stopped")
+    recording = read_recording(rrd)
+    frames = len(recording["cast/line"]["sim_time"])
+    wall = final_wall - listener.first_input_wall
+    simulated = float(sim["sim_time"])
+    frames_logged = int(sim["frames_recorded"])
+    compute = float(sim["compute_total"])
+    return {
+        "bag": str(args.bag),
+        "bag_messages": len(bag.records),
+        "bag_seconds": round(bag.duration, 6),
+        "simulated_seconds": simulated,
+        "wall_seconds": round(wall, 4),
+        "real_time_factor": round(simulated / wall, 4),
+        "skipped_input_seconds": float(sim["skipped_input"]),
+        "solver_speed": round(float(sim["simulated_total"]) / compute, 4) if compute else 0.0,
+        "input_messages_received": int(inp["received"]),
+        "state_messages_published": int(sim["published"]),
+        "state_messages_received": listener.states,
+        "peak_rod_tip_tension": listener.peak_tension,
+        "peak_rod_tip_force": float(sim["peak_rod_tip_force"]),
+        "line_nodes": int(sim["nodes"]),
+        "solver_failures": int(sim["solver_failures"]),
+        "recording": {
+            "path": str(rrd),
+            "frames": frames,
+            "seconds_per_frame": float(sim["recording_total"]) / max(frames_logged, 1),
+            "load": float(sim["recording_total"]) / wall,
+        },
+        "node_parameters": str(args.params),
+        "node_exit_status": node_status,
+        "domain_id": args.domain_id,
+    }
+
+
+def describe(s: dict[str, Any]) -> str:
+    """The short human summary."""
+    rec = s["recording"]
+    return "\n".join([
+        f"flycast main job: {s['bag']} ({s['bag_messages']} messages, {s['bag_seconds']:.2f} s)"
+        " replayed into flycast_node over DDS",
+        f"  simulated {s['simulated_seconds']:.3f} s in {s['wall_seconds']:.3f} s of wall time:"
+        f" real-time factor {s['real_time_factor']:.3f} (solver alone {s['solver_speed']:.2f}x"
+        f" real time; {s['skipped_input_seconds']:.3f} s of input skipped)",
+        f"  input messages received {s['input_messages_received']}, line states published"
+        f" {s['state_messages_published']} ({s['line_nodes']} nodes)",
+        f"  peak rod-tip tension {s['peak_rod_tip_tension']:.3f} N"
+        f" (peak pull {s['peak_rod_tip_force']:.3f} N)",
+        f"  rerun: {rec['path']} ({rec['frames']} frames,"
+        f" {1e3 * rec['seconds_per_frame']:.2f} ms per frame,"
+        f" {100 * rec['load']:.1f} % of wall time)",
+    ])  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    log_dir = isolate(args.domain_id)
+    try:
+        summary = run(args)
+    except JobError as exc:
+        print(
+            f"main job: error: {exc} (see {args.out}/node.log, {args.out}/play.log;"
+            f" ROS logs kept in {log_dir})",
+            file=sys.stderr,
+        )
+        return 1
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(describe(summary))
+    print(f"  summary: {args.out / 'summary.json'}")
+    shutil.rmtree(log_dir, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,191 @@
+"""The node's input, stepping, overload and fault rules (flycast_ros.live), without DDS:
+samples and clock times are fed to a LiveCast directly."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from test_ros_helpers import coarse_overrides, default_scenario_file
+
+from flycast_ros.config.scenario import build_simulator, load_scenario
+from flycast_ros.core.loop import loop_state
+from flycast_ros.live.cast import ERROR, HOLD_RAMP, OK, SKIP_BLEND, WARN, LiveCast, SimRodTip
+from flycast_ros.live.tip_input import RodTipInput
+from flycast_ros.ros.params import Settings
+
+T0 = 1000.0  # s, first input stamp
+FOREVER = math.inf  # a tick deadline that never cuts the stepping short
+
+
+class FakeRecorder:
+    """Records what LiveCast hands a recorder."""
+
+    def __init__(self) -> None:
+        self.frames: list[tuple[float, int | None]] = []
+        self.resets: list[str] = []
+
+    def maybe_log_frame(self, frame, step=None) -> bool:
+        if self.frames and frame.t == self.frames[-1][0]:
+            return False
+        self.frames.append((float(frame.t), step))
+        return True
+
+    def reset(self, why: str = "line reset") -> None:
+        self.resets.append(why)
+
+
+def make_live(recorder=None, overrides=None, **settings) -> LiveCast:
+    scenario = load_scenario(default_scenario_file(), overrides=overrides or coarse_overrides())
+    settings.setdefault("max_lag", 30.0)
+    return LiveCast(build_simulator(scenario), Settings(**settings), recorder=recorder)
+
+
+def feed(live: LiveCast, t_from: float, t_to: float, vel, rate: float = 200.0, tick_every=4):
+    """Samples stamped t_from..t_to (received at their stamps), a tick every ``tick_every``
+    samples; returns the outputs of the ticks."""
+    outputs = []
+    n = int(round((t_to - t_from) * rate))
+    for k in range(n + 1):
+        t = t_from + k / rate
+        live.offer_twist(t, "world", vel(t - t_from), t)
+        if k % tick_every == 0:
+            outputs.append(live.tick(t, FOREVER))
+    return outputs
+
+
+def test_follows_input_in_whole_steps_and_stamps_with_input_time() -> None:
+    live = make_live()
+    assert live.tick(5.0, FOREVER).stamp == 5.0  # before input: the clock, line at rest
+    assert live.sim.time == 0.0
+    feed(live, T0, T0 + 0.4, lambda t: (2.0, 0.0, 0.0))
+    out = live.tick(T0 + 0.4, FOREVER)
+    dt = 0.005  # the coarse scenario's fixed step
+    assert 0.4 - dt - 1e-9 <= live.sim.time <= 0.4 + 1e-9
+    assert out.stamp == pytest.approx(T0 + live.sim.time)
+    assert out.snapshot.x[0] == pytest.approx(2.0 * live.sim.time, abs=0.02)
+    assert live.counts["received"] == live.buffer.counters.accepted == 81
+
+
+def test_input_rules_are_counted() -> None:
+    live = make_live(input_frame_id="world")
+    live.offer_twist(T0, "world", (1.0, 0.0, 0.0), T0)
+    live.offer_twist(T0 + 0.01, "map", (1.0, 0.0, 0.0), T0)  # wrong frame
+    live.offer_twist(T0 + 0.02, "world", (math.nan, 0.0, 0.0), T0)
+    live.offer_twist(T0 + 0.03, "world", (500.0, 0.0, 0.0), T0)  # too fast
+    live.offer_twist(T0 - 0.005, "world", (1.0, 0.0, 0.0), T0)  # late
+    live.offer_twist(T0 + 0.04, "world", (1.0, 4.0, 0.0), T0)  # out of plane, in-plane kept
+    live.offer_twist(0.0, "world", (1.0, 0.0, 0.0), T0 + 0.05)  # unstamped: the clock
+    c = live.buffer.counters
+    assert (c.accepted, c.non_finite, c.too_fast, c.late) == (3, 1, 1, 1)
+    assert live.counts["wrong_frame"] == live.counts["out_of_plane"] == 1
+    assert live.counts["zero_stamp"] == 1 and live.buffer.newest_stamp == T0 + 0.05
+    level, msg, values = live.input_status(time.monotonic(), T0 + 0.05)
+    assert level == WARN and "dropped 4" in msg and values["received"] == 7
+
+
+def test_gap_holds_rod_tip_and_clock_is_followed() -> None:
+    live = make_live(input_timeout=0.1)
+    feed(live, T0, T0 + 0.2, lambda t: (2.0, 0.0, 0.0))
+    live.tick(T0 + 0.2, FOREVER)
+    t_stop = live.sim.time
+    for k in range(1, 11):  # 0.5 s of clock without input
+        live.tick(T0 + 0.2 + 0.05 * k, FOREVER)
+    assert live.rod_tip.holding
+    assert live.sim.time > t_stop + 0.3
+    np.testing.assert_allclose(live.snapshot.tip_velocity, 0.0, atol=1e-9)
+    level, msg, _ = live.simulation_status(time.monotonic())
+    assert level == WARN and "held" in msg
+
+
+def test_overload_skips_input_and_lag_stays_bounded() -> None:
+    live = make_live(max_lag=0.05)
+    for k in range(300):  # 0.6 s at 500 Hz, ticks at 50 Hz with no time to step
+        t = T0 + 0.002 * k
+        live.offer_twist(t, "world", (1.0, 0.0, 0.0), t)
+        if k % 10 == 0:
+            live.tick(t, time.perf_counter() + 2e-3)
+    assert live.counts["skips"] > 0 and live.skipped_total > 0.0
+    assert live.buffer.newest_stamp - (live.sim.time + live.rod_tip.offset) <= 0.05 + 0.6
+    level, msg, values = live.simulation_status(time.monotonic())
+    assert level == WARN and "keep pace" in msg and values["skipped_input"] > 0.0
+
+
+def test_solver_failure_resets_and_reports_error() -> None:
+    recorder = FakeRecorder()
+    live = make_live(recorder)
+    feed(live, T0, T0 + 0.1, lambda t: (1.0, 0.0, 0.0))
+
+    def failing_step(rod_tip, t_max=None):
+        raise FloatingPointError("injected")
+
+    live.sim.step = failing_step
+    feed(live, T0 + 0.105, T0 + 0.2, lambda t: (1.0, 0.0, 0.0))
+    assert live.counts["solver_failures"] >= 1
+    level, msg, _ = live.simulation_status(time.monotonic())
+    assert level == ERROR and "injected" in msg
+    assert live.sim.time == 0.0 and "solver failure" in recorder.resets
+
+
+def test_recorder_gets_frames_per_tick_and_resets() -> None:
+    recorder = FakeRecorder()
+    live = make_live(recorder)
+    feed(live, T0, T0 + 0.3, lambda t: (1.0, 0.0, 0.0), tick_every=8)  # 25 Hz ticks
+    n_ticks = 1 + 60 // 8
+    steps = live.counts["steps"]
+    # one frame per tick that moved the line (and the rest shape), never one per step
+    assert len(recorder.frames) <= n_ticks + 1 < steps
+    assert recorder.frames[-1][1] == steps
+    assert live.counts["frames_recorded"] == len(recorder.frames)
+    assert live.totals["recording"] >= 0.0
+    live.reset("~/reset service")
+    assert recorder.resets == ["~/reset service"]
+    live.offer_twist(T0 - 10.0, "world", (1.0, 0.0, 0.0), T0)  # not a jump: the line was reset
+    live.offer_twist(T0 - 30.0, "world", (1.0, 0.0, 0.0), T0)  # a jump back: reset
+    assert recorder.resets[-1] == "input time jumped back"
+
+
+def test_loop_metrics_of_the_benchmark_stroke() -> None:
+    """The benchmark's rod-tip stroke, fed as samples: a loop forms, moves forward and
+    turns over; the metrics are those of core.loop for the line published with them."""
+    scenario = load_scenario(
+        default_scenario_file(),
+        overrides={"solver.ds": 0.1, "schedule.type": "fixed", "schedule.dt": 0.005},
+    )
+    live = LiveCast(build_simulator(scenario), Settings(max_lag=30.0))
+    tip = scenario.rod_tip
+    outputs = feed(
+        live, T0, T0 + 1.13, lambda t: (tip.velocity(t)[0], 0.0, tip.velocity(t)[1]), 500.0, 8
+    )
+    looped = [o for o in outputs if o.loop.exists]
+    assert looped, "no loop formed"
+    for o in looped:
+        snap = o.snapshot
+        assert o.loop == loop_state(snap.s, snap.x, snap.z, snap.curvature)
+    speeds = [o.forward_speed for o in looped if np.isfinite(o.forward_speed)]
+    assert speeds and np.median(speeds) > 0.0  # the loop travels forward
+    assert all(math.isnan(o.turnover_time) for o in outputs[:5])
+    level, _, _ = live.simulation_status(time.monotonic())
+    assert level == OK
+
+
+def test_sim_rod_tip_skip_blends_and_hold_ramps() -> None:
+    buf = RodTipInput()
+    for k in range(101):  # vx = 10 t on input times 0 .. 1 s
+        buf.add(0.01 * k, 10.0 * 0.01 * k, 0.0)
+    tip = SimRodTip(buf)
+    assert tip.velocity(0.2)[0] == pytest.approx(2.0)
+    tip.skip(0.2, 0.5)  # continue at input time 0.7 from simulation time 0.2
+    assert tip.velocity(0.2)[0] == pytest.approx(2.0)  # no jump at the skip
+    mid = 0.2 + SKIP_BLEND / 2
+    assert tip.velocity(mid)[0] == pytest.approx(0.5 * 2.0 + 0.5 * 10.0 * (mid + 0.5))
+    assert tip.velocity(0.2 + SKIP_BLEND)[0] == pytest.approx(10.0 * (0.7 + SKIP_BLEND))
+    tip.expire_blend(0.2 + SKIP_BLEND)
+    assert tip._blend is None
+    # held still past the newest input (input time 1.0 = simulation time 0.5)
+    assert tip.velocity(0.6)[0] == pytest.approx(10.0)  # not holding: last value
+    tip.holding = True
+    assert tip.velocity(0.5 + HOLD_RAMP / 2)[0] == pytest.approx(5.0)
+    assert tip.velocity(0.5 + HOLD_RAMP)[0] == pytest.approx(0.0)
