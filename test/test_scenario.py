@@ -17,10 +17,11 @@ from flycast_ros.config.scenario import (
 CONFIGS = Path(__file__).resolve().parents[1] / "msg_configs"
 
 
-@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.yaml")), ids=lambda p: p.name)
+SCENARIOS = sorted(p for p in CONFIGS.glob("*.yaml") if p.name != "node.yaml")  # node: ROS params
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
 def test_every_shipped_scenario_loads(path):
-    if path.name == "node.yaml":
-        pytest.skip("ROS parameter file, not a scenario")
     scenario = load_scenario(path)
     sim = build_simulator(scenario)
     assert sim.model.grid.length == pytest.approx(scenario.get("line.length"))
