@@ -100,6 +100,38 @@ def test_gap_holds_rod_tip_and_clock_is_followed() -> None:
     assert level == WARN and "held" in msg
 
 
+def test_resuming_after_a_gap_blends_from_rest() -> None:
+    """Input back after a hold: the rod tip leaves rest over SKIP_BLEND instead of jumping to
+    the speed the buffer interpolates across the gap (the soak's solver failure)."""
+    live = make_live(input_timeout=0.1)
+    feed(live, T0, T0 + 0.2, lambda t: (2.0, 0.0, 0.0))
+    for k in range(1, 11):  # 0.5 s of clock without input: held, the line keeps moving
+        live.tick(T0 + 0.2 + 0.05 * k, FOREVER)
+    t_held = live.sim.time
+    assert live.rod_tip.holding and live.rod_tip.velocity(t_held)[0] == pytest.approx(0.0)
+    live.offer_twist(T0 + 0.75, "world", (2.0, 0.0, 0.0), T0 + 0.75)
+    live.tick(T0 + 0.75, time.perf_counter() - 1.0)  # notices the input, takes no step
+    assert not live.rod_tip.holding and live.sim.time == t_held
+    tip = live.rod_tip
+    assert tip.velocity(t_held)[0] == pytest.approx(0.0)  # continuous at the resume
+    assert tip.velocity(t_held + SKIP_BLEND / 2)[0] < 2.0  # still blending in
+    assert tip.velocity(t_held + SKIP_BLEND)[0] == pytest.approx(2.0)
+
+
+def test_sim_rod_tip_resume_blends_from_the_held_velocity() -> None:
+    buf = RodTipInput()
+    for k in range(11):  # 2 m/s on input times 0 .. 0.1 s, then nothing
+        buf.add(0.01 * k, 2.0, 0.0)
+    tip = SimRodTip(buf)
+    tip.holding = True
+    assert tip.velocity(0.3)[0] == pytest.approx(0.0)  # held, past the ramp
+    buf.add(0.5, 2.0, 0.0)  # input back: the buffer interpolates 2 m/s across the gap
+    tip.resume(0.3)
+    assert tip.velocity(0.3)[0] == pytest.approx(0.0)
+    assert tip.velocity(0.3 + SKIP_BLEND / 2)[0] == pytest.approx(1.0)
+    assert tip.velocity(0.3 + SKIP_BLEND)[0] == pytest.approx(2.0)
+
+
 def test_overload_skips_input_and_lag_stays_bounded() -> None:
     live = make_live(max_lag=0.05)
     for k in range(300):  # 0.6 s at 500 Hz, ticks at 50 Hz with no time to step

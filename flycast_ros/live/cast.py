@@ -26,7 +26,8 @@ Input rules (each counted; WARN in the ``input`` status while it happens)
 * Before the first input the line rests laid out (not stepped). When no input arrives for
   ``input_timeout`` s, the rod tip is held still: its velocity ramps from the last value to
   zero over :data:`HOLD_RAMP` s after the newest stamp, and the simulation keeps following
-  the clock so the line goes on moving (falls, straightens) until input resumes.
+  the clock so the line goes on moving (falls, straightens) until input resumes. When it
+  resumes, the velocity blends from the held value to the input's over SKIP_BLEND s.
 
 Stepping (:meth:`LiveCast.tick`)
 --------------------------------
@@ -146,15 +147,30 @@ class SimRodTip:
     def __init__(self, buffer: RodTipInput) -> None:
         self.buffer = buffer
         self.offset = 0.0  # input time of simulation time 0, s
-        self.holding = False
+        self._hold_stamp: float | None = None  # newest input stamp when the hold began
         self._blend: tuple[float, np.ndarray] | None = None  # (sim time, velocity) of a skip
+
+    @property
+    def holding(self) -> bool:
+        """Input is missing: the rod tip is held still after the newest stamp."""
+        return self._hold_stamp is not None
+
+    @holding.setter
+    def holding(self, value: bool) -> None:
+        if not value:
+            self._hold_stamp = None
+        elif self._hold_stamp is None:
+            newest = self.buffer.newest_stamp
+            self._hold_stamp = newest if newest is not None else -math.inf
 
     def _input_velocity(self, t: float) -> np.ndarray:
         ti = t + self.offset
         v = self.buffer.velocity(ti)
-        newest = self.buffer.newest_stamp
-        if self.holding and newest is not None and ti > newest:
-            v = v * max(0.0, 1.0 - (ti - newest) / HOLD_RAMP)
+        # the ramp runs from the stamp the hold began at, so a sample arriving before the
+        # resume (see resume) does not change the held velocity
+        if self._hold_stamp is not None and ti > self._hold_stamp:
+            v = self.buffer.velocity(self._hold_stamp)
+            v = v * max(0.0, 1.0 - (ti - self._hold_stamp) / HOLD_RAMP)
         return v
 
     def skip(self, t: float, seconds: float) -> None:
@@ -162,6 +178,14 @@ class SimRodTip:
         from its value before the skip to the input's over SKIP_BLEND s (no jump)."""
         self._blend = (t, self.velocity(t))  # includes a blend still running
         self.offset += seconds
+
+    def resume(self, t: float) -> None:
+        """Input is back after a hold, at simulation time ``t``: the velocity blends from the
+        held value to the input's over SKIP_BLEND s. Without it the buffer's interpolation
+        across the gap would jump the rod tip from rest to speed within one step (seen as
+        a solver failure in the soak, benchmarks/results/soak.md)."""
+        self._blend = (t, self.velocity(t))  # still holding: the held velocity
+        self.holding = False
 
     def clear_blend(self) -> None:
         """Forget a skip blend (the line was reset)."""
@@ -350,8 +374,11 @@ class LiveCast:
             return None
         if now < self.last_receipt:  # the clock went back (/clock reset)
             self.last_receipt = now
-        self.rod_tip.holding = now - self.last_receipt > self.settings.input_timeout
-        if self.rod_tip.holding:
+        holding = now - self.last_receipt > self.settings.input_timeout
+        if self.rod_tip.holding and not holding:
+            self.rod_tip.resume(self.sim.time)
+        self.rod_tip.holding = holding
+        if holding:
             return max(newest, now + self.receipt_offset)
         return newest
 
