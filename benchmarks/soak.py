@@ -54,7 +54,6 @@ T0 = 1000.0  # s, input stamp of the plan's time 0
 SHORT_SECONDS = 18.0
 DEFAULT_PARAMS = REPO / "msg_configs" / "node.yaml"
 DEFAULT_OUT = REPO / "benchmarks" / "results" / "soak.md"
-TAIL = 1.5  # s after the driver ends (as in main_job: input time-out, diagnostics, margin)
 WARM_UP_SHARE = 0.1  # of the duration (at least 5 s): the second memory baseline
 
 
@@ -261,6 +260,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     """Steps 1-4 of the module docstring; returns the numbers."""
+    import main_job
     import numpy as np
     from main_job import JobError, executable, stop
 
@@ -309,15 +309,8 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
         if driver.returncode != 0 or not driver_out:
             raise JobError(f"the driver exited with status {driver.returncode}")
         sent = json.loads(driver_out[-1])
-        tail_end = time.monotonic() + TAIL
-        listener.spin_until(
-            lambda: (
-                listener.diagnostics_wall > tail_end
-                and float(listener.diagnostics["simulation"]["lag"]) == 0.0
-            ),
-            deadline,
-            "the node to take in the last input",
-        )
+        tail_start = time.monotonic()
+        listener.wait_caught_up(deadline, "the node to take in the last input")
         rss_end, cpu_end = vm_rss(node.pid), cpu_seconds(node.pid)
         rss.append((time.monotonic(), rss_end))
         loads.append(load_average())
@@ -336,7 +329,7 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
                   rss_start, rss_end, rss, input_wall, driver_end)  # fmt: skip
     s["node_cpu_share"], s["load_average"] = round(cpu_share, 3), loads
     s["node_startup_seconds"] = round(startup, 2)
-    s["tail_seconds"] = round(time.monotonic() - tail_end, 2)
+    s["tail_seconds"] = round(time.monotonic() - tail_start - main_job.TAIL, 2)
     return s
 
 

@@ -161,6 +161,19 @@ class Listener:
                 raise JobError(f"timed out waiting for {what}")
             self.executor.spin_once(timeout_sec=0.02)
 
+    def wait_caught_up(self, deadline: float, what: str) -> None:
+        """Wait for a diagnostics period that starts TAIL s from now and reports no lag:
+        the node has taken in all the input sent so far."""
+        tail_end = time.monotonic() + TAIL
+        self.spin_until(
+            lambda: (
+                self.diagnostics_wall > tail_end
+                and float(self.diagnostics["simulation"]["lag"]) == 0.0
+            ),
+            deadline,
+            what,
+        )
+
     def close(self) -> None:
         import rclpy
 
@@ -202,15 +215,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         listener.spin_until(lambda: play.poll() is not None, deadline, "flycast_play")
         if play.returncode != 0:
             raise JobError(f"flycast_play exited with status {play.returncode}")
-        tail_end = time.monotonic() + TAIL
-        listener.spin_until(
-            lambda: (
-                listener.diagnostics_wall > tail_end
-                and float(listener.diagnostics["simulation"]["lag"]) == 0.0
-            ),
-            deadline,
-            "the node to take in the whole bag",
-        )
+        listener.wait_caught_up(deadline, "the node to take in the whole bag")
         if listener.first_input_wall is None:
             raise JobError("no line state of the cast arrived")
         sim, inp = listener.diagnostics["simulation"], listener.diagnostics["input"]
