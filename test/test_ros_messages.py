@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,30 +13,17 @@ from sensor_msgs.msg import PointField
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker
 
+from flycast_ros.core.simulation import LineSnapshot
 from flycast_ros.live.cast import snapshot_is_finite
 from flycast_ros.live.tip_input import AxisMap
 from flycast_ros.ros import messages as m
 from flycast_ros.viz import colours
 
 
-@dataclass
-class FakeSnapshot:
-    """Same fields as the core's LineSnapshot, filled with arbitrary distinct values."""
-
-    t: float
-    s: np.ndarray
-    x: np.ndarray
-    z: np.ndarray
-    tension: np.ndarray
-    shear: np.ndarray
-    curvature: np.ndarray
-    rod_tip_force: np.ndarray
-
-
-def make_snapshot(n: int = 9, seed: int = 3) -> FakeSnapshot:
+def make_snapshot(n: int = 9, seed: int = 3) -> LineSnapshot:
     rng = np.random.default_rng(seed)
     s = np.linspace(0.0, 2.0, n)
-    return FakeSnapshot(
+    return LineSnapshot(
         t=0.25,
         s=s,
         x=-s + rng.normal(scale=0.1, size=n),
@@ -45,6 +32,10 @@ def make_snapshot(n: int = 9, seed: int = 3) -> FakeSnapshot:
         shear=rng.normal(size=n),
         curvature=rng.normal(size=n),
         rod_tip_force=np.array([0.7, -0.2]),
+        tip_velocity=np.array([1.0, 0.0]),
+        fly_velocity=np.array([0.5, -0.1]),
+        dt=1e-3,
+        iterations=3,
     )
 
 

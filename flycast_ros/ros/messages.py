@@ -14,7 +14,6 @@ published frame (by default cast-plane x -> frame x, cast-plane z -> frame z, y 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from typing import Protocol
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -24,6 +23,7 @@ from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimensi
 from visualization_msgs.msg import Marker
 
 from flycast_ros.core.loop import LoopState
+from flycast_ros.core.simulation import LineSnapshot
 from flycast_ros.live.tip_input import AxisMap
 from flycast_ros.viz.colours import TENSION_FULL_SCALE, tension_colours
 
@@ -43,21 +43,8 @@ cast's first input). NaN where undefined: no loop, no speed yet, not turned over
 Definitions: :mod:`flycast_ros.core.loop`."""
 
 
-class Snapshot(Protocol):
-    """The fields of the core's LineSnapshot these functions read."""
-
-    t: float
-    s: np.ndarray
-    x: np.ndarray
-    z: np.ndarray
-    tension: np.ndarray
-    shear: np.ndarray
-    curvature: np.ndarray
-    rod_tip_force: np.ndarray
-
-
 def line_marker(
-    snap: Snapshot,
+    snap: LineSnapshot,
     header: Header,
     axes: AxisMap | None = None,
     *,
@@ -104,7 +91,9 @@ def pointfields_from_dtype(dtype: np.dtype) -> list[PointField]:
     return fields
 
 
-def line_state_cloud(snap: Snapshot, header: Header, axes: AxisMap | None = None) -> PointCloud2:
+def line_state_cloud(
+    snap: LineSnapshot, header: Header, axes: AxisMap | None = None
+) -> PointCloud2:
     """``sensor_msgs/PointCloud2``, one point per node, float32 fields :data:`STATE_FIELDS`."""
     axes = axes or AxisMap()
     pts = axes.to_frame(snap.x, snap.z)
@@ -141,7 +130,9 @@ def cloud_to_array(msg: PointCloud2) -> np.ndarray:
     return np.frombuffer(bytes(msg.data), dtype=dtype, count=msg.width * msg.height)
 
 
-def rod_tip_wrench(snap: Snapshot, header: Header, axes: AxisMap | None = None) -> WrenchStamped:
+def rod_tip_wrench(
+    snap: LineSnapshot, header: Header, axes: AxisMap | None = None
+) -> WrenchStamped:
     """``geometry_msgs/WrenchStamped``: the line's pull on the rod tip (N), no torque."""
     axes = axes or AxisMap()
     f = axes.to_frame([snap.rod_tip_force[0]], [snap.rod_tip_force[1]])[0]
