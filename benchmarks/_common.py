@@ -33,8 +33,9 @@ def machine() -> str:
 
 
 def write(name: str, title: str, text: str) -> Path:
-    """Write ``text`` under a title to benchmarks/results/``name`` and return the path."""
+    """Write ``text`` under a title to benchmarks/results/``name``, say where, return the path."""
     RESULTS.mkdir(parents=True, exist_ok=True)
     path = RESULTS / name
     path.write_text(f"# {title}\n\n{text}")
+    print(f"-> {path}")
     return path

@@ -376,8 +376,7 @@ def main() -> None:
         + checks(runs)
     )
     print(text)
-    path = _common.write("moordyn.md", "flycast_ros side by side with MoorDyn", text)
-    print(f"-> {path}")
+    _common.write("moordyn.md", "flycast_ros side by side with MoorDyn", text)
 
 
 if __name__ == "__main__":

@@ -59,8 +59,7 @@ def main() -> None:
         f"Newton iterations per step (iterations: steps): {dist}\n"
     )
     print(table)
-    path = _common.write("paper_resolution.md", "Benchmark cast at the paper's resolution", table)
-    print(f"-> {path}")
+    _common.write("paper_resolution.md", "Benchmark cast at the paper's resolution", table)
 
 
 if __name__ == "__main__":

@@ -109,8 +109,7 @@ def main() -> None:
         )
     table = "\n".join(lines) + "\n"
     print(table)
-    path = _common.write("scaling.md", "Banded solver: cost against node count", table)
-    print(f"-> {path}")
+    _common.write("scaling.md", "Banded solver: cost against node count", table)
 
 
 if __name__ == "__main__":

@@ -92,8 +92,7 @@ def main() -> None:
               "Newton iterations.)"]  # fmt: skip
     table = "\n".join(lines) + "\n"
     print(table)
-    path = _common.write("tolerance_study.md", "Newton tolerance: iterations and line shape", table)
-    print(f"-> {path}")
+    _common.write("tolerance_study.md", "Newton tolerance: iterations and line shape", table)
 
 
 if __name__ == "__main__":
