@@ -1,6 +1,6 @@
 """The whole benchmark cast at the paper's resolution: wall time, steps, Newton iterations.
 
-    .venv/bin/python benchmarks/paper_resolution.py [--solver banded] [--repeat 1]
+    .venv/bin/python benchmarks/paper_resolution.py [--solver block] [--repeat 1]
 
 ds = 3.3 mm, the paper's schedule (67) with dt_c = 7.5 ms, dt_f = 0.2 ms, gamma = 0.6,
 1.13 s simulated. Writes benchmarks/results/paper_resolution.md.
@@ -23,13 +23,14 @@ PAPER = {
     "schedule.dt_coarse": 0.0075,
     "schedule.dt_fine": 0.0002,
     "solver.gamma": 0.6,
+    "solver.time_scheme": "newmark",
     "duration": 1.13,
 }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--solver", default="banded", choices=("banded", "shooting"))
+    parser.add_argument("--solver", default="block", choices=("block", "banded", "shooting"))
     parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     overrides = {**PAPER, "solver.method": args.solver}

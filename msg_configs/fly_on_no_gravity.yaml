@@ -3,4 +3,4 @@ name: fly_on_no_gravity
 duration: 1.13
 environment: {gravity: false}
 fly: {enabled: true}
-solver: {method: banded, ds: 0.01, gamma: 0.6}
+solver: {method: block, ds: 0.01, gamma: 0.6}

@@ -2,8 +2,19 @@
 
 import numpy as np
 
+from flycast_ros.config.scenario import build_simulator, load_scenario_dict
 from flycast_ros.core.model import KAPPA, THETA, V1, V2, to_inertial
+from flycast_ros.core.rod_tip import HeldStill
 from flycast_ros.core.simulation import Simulator
+
+
+def pytest_sessionstart(session) -> None:
+    """Compile the core's numba kernels once, into numba's on-disk cache, before any test:
+    nodes that tests start in other processes then load them instead of compiling (some
+    15 s) under a test's deadline."""
+    for method in ("block", "banded"):
+        sim = build_simulator(load_scenario_dict({"solver": {"ds": 0.5, "method": method}}))
+        sim.step(HeldStill())
 
 
 class ConstantJerk:

@@ -2,9 +2,11 @@
 entry would still converge, slowly, and go unnoticed)."""
 
 import numpy as np
+import pytest
 
 from flycast_ros.config.scenario import build_simulator, load_scenario_dict
 from flycast_ros.core.solvers.banded import BandedSolver
+from flycast_ros.core.solvers.block import BlockSolver
 from flycast_ros.core.solvers.common import NewtonSettings, relative_change
 
 
@@ -48,14 +50,15 @@ def test_end_condition_jacobians_match_central_differences():
             np.testing.assert_allclose(fd, C[:, k], rtol=1e-6, atol=1e-6)
 
 
-def test_banded_newton_converges_quadratically():
+@pytest.mark.parametrize("solver_class", [BandedSolver, BlockSolver])
+def test_newton_converges_quadratically(solver_class):
     """With the exact Jacobian the relative error squares at each iteration (times a
     constant); a wrong band entry would make the convergence linear. Errors against the
     converged solution are read by running the solver with 1, 2, 3 iterations from the same
-    perturbed guess."""
+    perturbed guess, factorising at every iterate (no reuse: that is linear by design)."""
     model, td, y = _state_after_stop()
     v_tip = np.array([0.0, 0.0])
-    exact = BandedSolver(newton=NewtonSettings(tolerance=1e-11, max_iterations=30))
+    exact = solver_class(newton=NewtonSettings(tolerance=1e-11, max_iterations=30))
     solution = exact.solve(model, td, v_tip, y)
     assert solution.converged
     rng = np.random.default_rng(2)
@@ -63,7 +66,9 @@ def test_banded_newton_converges_quadratically():
     floors = NewtonSettings().floor_vector()
     errors = [relative_change(guess, solution.y, floors)]
     for n in (1, 2, 3):
-        solver = BandedSolver(newton=NewtonSettings(tolerance=0.0, max_iterations=n))
+        solver = solver_class(
+            newton=NewtonSettings(tolerance=0.0, max_iterations=n), reuse_factors=False
+        )
         errors.append(relative_change(solver.solve(model, td, v_tip, guess).y, solution.y, floors))
     print("relative errors", errors)
     # Newton's order is 2, a wrong Jacobian's is 1: require an observed order above 1.5 once

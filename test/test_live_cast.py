@@ -138,7 +138,7 @@ def test_overload_skips_input_and_lag_stays_bounded() -> None:
         t = T0 + 0.002 * k
         live.offer_twist(t, "world", (1.0, 0.0, 0.0), t)
         if k % 10 == 0:
-            live.tick(t, time.perf_counter() + 2e-3)
+            live.tick(t, time.perf_counter() - 1.0)  # deadline already past
     assert live.counts["skips"] > 0 and live.skipped_total > 0.0
     assert live.buffer.newest_stamp - (live.sim.time + live.rod_tip.offset) <= 0.05 + 0.6
     level, msg, values = live.simulation_status(time.monotonic())

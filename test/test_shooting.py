@@ -44,7 +44,7 @@ class RecordingSolver:
     name = "banded"
 
     def __init__(self) -> None:
-        self.inner, self.armed, self.calls = BandedSolver(), False, []
+        self.inner, self.armed, self.calls = BandedSolver(reuse_factors=False), False, []
 
     def solve(self, model, td, tip_velocity, y_guess):
         result = self.inner.solve(model, td, tip_velocity, y_guess)
@@ -132,7 +132,7 @@ def test_first_newton_step_is_the_banded_one(ds, t):
     model, st = cast["model"], cast["steps"][t]
     one = NewtonSettings(max_iterations=1)
     shoot = ShootingSolver(newton=one).solve(model, st["td"], st["v"], st["guess"])
-    band = BandedSolver(newton=one).solve(model, st["td"], st["v"], st["guess"])
+    band = BandedSolver(newton=one, reuse_factors=False).solve(model, st["td"], st["v"], st["guess"])
     assert shoot.iterations == band.iterations == 1
     step = np.abs(band.y - st["guess"]).max(axis=0)
     bound = 1e-9 * step + 8 * EPS * (np.abs(band.y) + one.floor_vector())
@@ -228,7 +228,7 @@ def test_overflow_is_reported_not_returned():
     assert not res.converged
     assert res.notes["reason"] == "non-finite"
     assert np.all(np.isfinite(res.y))
-    ref = BandedSolver().solve(model, td, v, guess)
+    ref = BandedSolver(reuse_factors=False).solve(model, td, v, guess)
     solver = ShootingSolver()
     good = solver.solve(model, td, v, guess)
     assert ref.converged and good.converged
@@ -243,7 +243,7 @@ def test_simulator_steps_alike_with_either_solver():
     theta0 = np.full(model.grid.s.shape, np.pi)
     sims = [
         Simulator(model, solver, GeneralizedTrapezoid(0.6), AdaptiveSchedule(), theta0)
-        for solver in (BandedSolver(), ShootingSolver())
+        for solver in (BandedSolver(reuse_factors=False), ShootingSolver())
     ]
     tip = Stroke()
     newton = NewtonSettings()

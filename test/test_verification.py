@@ -159,12 +159,14 @@ def test_gamma_above_one_half_dissipates_at_first_order_in_dt():
     assert abs(np.log2(loss_coarse / loss_fine) - 1.0) < 0.35
 
 
-def _fly_and_tip(ds: float, dt: float, gamma: float) -> np.ndarray:
-    """Fly position (x, z) at 0.4 s of the stroke (before the stop) of a 2 m line."""
+def _fly_and_tip(ds: float, dt: float, gamma: float | str) -> np.ndarray:
+    """Fly position (x, z) at 0.4 s of the stroke (before the stop) of a 2 m line; gamma of
+    the paper's scheme, or "bdf2"."""
+    scheme = {"time_scheme": "bdf2"} if gamma == "bdf2" else {"gamma": gamma}
     sc = _scenario(
         duration=0.4,
         line={"length": 2.0},
-        solver={"ds": ds, "gamma": gamma},
+        solver={"ds": ds, **scheme},
         schedule={"type": "fixed", "dt": dt},
     )
     sim = build_simulator(sc)
@@ -182,6 +184,13 @@ def test_convergence_in_ds_is_second_order():
     """Observed order within 0.35 of 2 (ratio within a factor 1.27 of 4)."""
     order = _observed_order([_fly_and_tip(ds, 1e-3, 0.6) for ds in (0.04, 0.02, 0.01)])
     assert np.all(np.abs(order - 2.0) < 0.35), order
+
+
+def test_bdf2_converges_at_second_order_in_dt():
+    """BDF2: observed order within 0.35 of 2 in x; in z (differences ten times smaller, the
+    second-order term partly cancelled) at least that: measured 2.0 and 2.7."""
+    order = _observed_order([_fly_and_tip(0.02, dt, "bdf2") for dt in (2e-3, 1e-3, 5e-4)])
+    assert abs(order[0] - 2.0) < 0.35 and order[1] > 1.65, order
 
 
 @pytest.mark.parametrize(("gamma", "nominal"), [(0.6, 1.0), (0.5, 2.0)])

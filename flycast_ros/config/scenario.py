@@ -33,8 +33,9 @@ from flycast_ros.core.rod_tip import HeldStill, RodTipMotion, SampledVelocity, S
 from flycast_ros.core.schedule import AdaptiveSchedule, FixedSchedule, PaperSchedule
 from flycast_ros.core.simulation import Simulator, theta_from_direction
 from flycast_ros.core.solvers.banded import BandedSolver
+from flycast_ros.core.solvers.block import BlockSolver
 from flycast_ros.core.solvers.common import NewtonSettings
-from flycast_ros.core.time_scheme import GeneralizedTrapezoid
+from flycast_ros.core.time_scheme import BDF2, GeneralizedTrapezoid, TimeScheme
 
 DEFAULTS: dict[str, Any] = {
     "name": "cast",
@@ -66,12 +67,14 @@ DEFAULTS: dict[str, Any] = {
         "csv": None,  # file of t, vx, vz (m/s) for type: samples; relative to the scenario file
     },
     "solver": {
-        "method": "banded",  # banded | shooting
+        "method": "block",  # block (compiled) | banded (LAPACK) | shooting (the paper's)
         "ds": 0.01,  # m
-        "gamma": 0.6,
+        "time_scheme": "newmark",  # newmark (the paper's, with gamma) | bdf2 (2nd order)
+        "gamma": 0.6,  # newmark only
         "tolerance": 1e-4,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
         "max_retries": 6,
+        "reuse_factors": True,  # block, banded: chord iterations on earlier factorisations
         "suppression_spacing": 0.05,  # m, shooting only
     },
     "schedule": {
@@ -92,7 +95,8 @@ CHOICES = {
     "line.preset": (None, *PRESETS),
     "initial.shape": ("straight", "polyline"),
     "rod_tip.type": ("stroke", "still", "samples"),
-    "solver.method": ("banded", "shooting"),
+    "solver.method": ("block", "banded", "shooting"),
+    "solver.time_scheme": ("newmark", "bdf2"),
     "schedule.type": ("fixed", "paper", "adaptive"),
 }
 POSITIVE = {
@@ -390,7 +394,9 @@ def _make_solver(values: dict):
         from flycast_ros.core.solvers.shooting import ShootingSolver
 
         return ShootingSolver(newton=newton, suppression_spacing=float(sol["suppression_spacing"]))
-    return BandedSolver(newton=newton)
+    if sol["method"] == "block":
+        return BlockSolver(newton=newton, reuse_factors=bool(sol["reuse_factors"]))
+    return BandedSolver(newton=newton, reuse_factors=bool(sol["reuse_factors"]))
 
 
 def _make_schedule(values: dict):
@@ -433,13 +439,20 @@ def build_model(scenario: Scenario) -> LineModel:
     return LineModel(grid, material, environment, fly)
 
 
+def _make_scheme(values: dict) -> TimeScheme:
+    solver = values["solver"]
+    if solver["time_scheme"] == "bdf2":
+        return BDF2()
+    return GeneralizedTrapezoid(float(solver["gamma"]))
+
+
 def build_simulator(scenario: Scenario) -> Simulator:
     """A simulator of the scenario, at rest at t = 0 (drive it with ``scenario.rod_tip``)."""
     model = build_model(scenario)
     return Simulator(
         model,
         _make_solver(scenario.values),
-        GeneralizedTrapezoid(float(scenario.values["solver"]["gamma"])),
+        _make_scheme(scenario.values),
         _make_schedule(scenario.values),
         initial_theta(scenario, model.grid.s),
         max_retries=int(scenario.values["solver"]["max_retries"]),

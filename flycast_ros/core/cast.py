@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flycast_ros.core.model import F1
 from flycast_ros.core.rod_tip import RodTipMotion
 from flycast_ros.core.simulation import Simulator
 
@@ -19,7 +20,8 @@ class CastResult:
     Frames (nt of them, every output interval, t = 0 included): t [nt]; x, z, tension,
     shear, curvature [nt, nn]; tip_velocity, fly_velocity, rod_tip_force [nt, 2]; dt and
     iterations [nt] of the step that ended at each frame (0 at t = 0).
-    Steps (ns of them): step_t, step_dt, step_iterations, step_retries [ns];
+    Steps (ns of them): step_t, step_dt, step_iterations, step_retries, step_factorizations
+    [ns] (Jacobians factorised in the accepted solve);
     step_tip_tension, step_fly_tension [ns] (N); step_tip_velocity, step_fly_velocity [ns, 2].
     s [nn] arc length from the rod tip; wall_time (s) of the stepping.
     """
@@ -40,6 +42,7 @@ class CastResult:
     step_dt: np.ndarray
     step_iterations: np.ndarray
     step_retries: np.ndarray
+    step_factorizations: np.ndarray
     step_tip_tension: np.ndarray
     step_fly_tension: np.ndarray
     step_tip_velocity: np.ndarray
@@ -71,17 +74,17 @@ def run_cast(
     if frame_times[-1] < duration - 1e-12:
         frame_times = np.append(frame_times, duration)
     frames: dict[str, list] = {k: [] for k in _FRAME}
-    steps: dict[str, list] = {k: [] for k in ("t", "dt", "it", "re", "tt", "ft", "tv", "fv")}
+    steps: dict[str, list] = {k: [] for k in ("t", "dt", "it", "re", "fa", "tt", "ft", "tv", "fv")}
     times = []
     wall0 = time.perf_counter()
     for t_frame in frame_times:
         while sim.time < t_frame - 1e-12:
             rep = sim.step(rod_tip, t_frame)
-            snap = sim.snapshot()
+            tip_v, fly_v = sim.end_velocities()
             for key, value in zip(
                 steps,
-                (rep.t, rep.dt, rep.iterations, rep.retries, snap.tension[0], snap.tension[-1],
-                 snap.tip_velocity, snap.fly_velocity),
+                (rep.t, rep.dt, rep.iterations, rep.retries, rep.factorizations,
+                 sim.y[0, F1], sim.y[-1, F1], tip_v, fly_v),
                 strict=True,
             ):  # fmt: skip
                 steps[key].append(value)
@@ -100,6 +103,7 @@ def run_cast(
         step_dt=np.array(steps["dt"]),
         step_iterations=np.array(steps["it"], dtype=int),
         step_retries=np.array(steps["re"], dtype=int),
+        step_factorizations=np.array(steps["fa"], dtype=int),
         step_tip_tension=np.array(steps["tt"]),
         step_fly_tension=np.array(steps["ft"]),
         step_tip_velocity=np.array(steps["tv"]).reshape(-1, 2),

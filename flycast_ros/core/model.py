@@ -10,8 +10,10 @@ so this module is independent of the time discretisation and of the solver.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from flycast_ros.core.line import Environment, Fly, LineGrid, LineMaterial
@@ -64,10 +66,6 @@ class LineModel:
         object.__setattr__(self, "_k_n", 0.5 * rho_air * g.diameter * self.material.drag_normal)
         object.__setattr__(self, "_weight", g.mass_per_length * self.environment.g_effective)
         object.__setattr__(self, "_gamma_fly", self.fly.gamma(rho_air))
-        # Constant Jacobian entries of (24), computed once.
-        ej = g.bending_stiffness
-        object.__setattr__(self, "_minus_inv_ej", -1.0 / ej)
-        object.__setattr__(self, "_minus_ejs_over_ej", -g.bending_stiffness_ds / ej)
 
     @property
     def n_nodes(self) -> int:
@@ -95,69 +93,15 @@ class LineModel:
 
         Only the structurally non-zero entries of J are written (17 per node, listed in
         :data:`JACOBIAN_PATTERN`); the caller keeps the others at zero, so a buffer zeroed once
-        can be reused from call to call. The arithmetic is that of the equations below,
-        operation for operation, so the results do not depend on which entry point is used.
+        can be reused from call to call.
         """
         g = self.grid
-        v1, v2, theta, kappa, f1, f2 = y.T
-        sin, cos = np.sin(theta), np.cos(theta)
-        c = td.c
-        # Local components of the history part of the inertial acceleration, L @ accel_const.
-        q1, q2 = td.accel_const[:, 0], td.accel_const[:, 1]
-        p1 = sin * q1
-        p1 -= cos * q2
-        p2 = cos * q1
-        p2 += sin * q2
-        mu, ej = g.mass_per_length, g.bending_stiffness
-        w = self._weight
-        abs1, abs2 = np.abs(v1), np.abs(v2)
-        np.multiply(kappa, v2, out=F[:, V1])  # (21)
-        np.multiply(-kappa, v1, out=F[:, V2])  # (22): -kappa v1 + theta_t
-        F[:, V2] += c * theta + td.omega_const
-        F[:, THETA] = kappa  # (23)
-        # (24): (-f2 - EJ' kappa + I theta_tt) / EJ, theta_tt = c^2 theta + alpha_const
-        tmp = -f2 - g.bending_stiffness_ds * kappa
-        tmp += g.rotary_inertia * (c * c * theta + td.alpha_const)
-        np.divide(tmp, ej, out=F[:, KAPPA])
-        # (25), (26) with F1 = h1 + rho g A sin(theta), F2 = h2 + rho g A cos(theta) (28-31);
-        # mu acc1 = mu (c v1 + p1) = dv1/dt - th_t v2, mu acc2 likewise (49)
-        out = F[:, F1]
-        np.multiply(kappa, f2, out=out)
-        out += self._k_t * v1 * abs1
-        out -= w * sin
-        out += mu * (c * v1 + p1)
-        out = F[:, F2]
-        np.multiply(-kappa, f1, out=out)
-        out += self._k_n * v2 * abs2
-        out -= w * cos
-        out += mu * (c * v2 + p2)
-        if J is None:
-            return
-        J[:, V1, V2] = kappa
-        J[:, V1, KAPPA] = v2
-        np.negative(kappa, out=J[:, V2, V1])
-        J[:, V2, THETA] = c
-        np.negative(v1, out=J[:, V2, KAPPA])
-        J[:, THETA, KAPPA] = 1.0
-        np.divide(g.rotary_inertia * c * c, ej, out=J[:, KAPPA, THETA])
-        J[:, KAPPA, KAPPA] = self._minus_ejs_over_ej
-        J[:, KAPPA, F2] = self._minus_inv_ej
-        out = J[:, F1, V1]
-        np.multiply(2 * self._k_t, abs1, out=out)
-        out += mu * c
-        out = J[:, F1, THETA]
-        np.multiply(-w, cos, out=out)
-        out += mu * p2
-        J[:, F1, KAPPA] = f2
-        J[:, F1, F2] = kappa
-        out = J[:, F2, V2]
-        np.multiply(2 * self._k_n, abs2, out=out)
-        out += mu * c
-        out = J[:, F2, THETA]
-        np.multiply(w, sin, out=out)
-        out -= mu * p1
-        np.negative(f1, out=J[:, F2, KAPPA])
-        np.negative(kappa, out=J[:, F2, F1])
+        jac = J is not None
+        rhs_nodes(
+            y, td.c, td.omega_const, td.alpha_const, td.accel_const, g.mass_per_length,
+            g.bending_stiffness, g.bending_stiffness_ds, g.rotary_inertia, self._k_t,
+            self._k_n, self._weight, F, J if jac else _NO_JACOBIAN, jac,
+        )  # fmt: skip
 
     def rod_tip_condition(self, y0: np.ndarray, tip_velocity: np.ndarray):
         """Residual [3] and Jacobian [3, 6] of the hinged rod tip, eqs. (36)-(38).
@@ -165,8 +109,11 @@ class LineModel:
         ``tip_velocity`` [2] is the rod tip's inertial velocity (paper frame); its local
         components g = L(theta(0)) V depend on the unknown theta(0).
         """
-        g1, g2 = to_local(y0[THETA], tip_velocity)
-        r = np.array([y0[V1] - g1, y0[V2] - g2, y0[KAPPA]])
+        v1, v2, theta, kappa = y0[:4].tolist()  # scalars as floats: math is cheaper here
+        sin, cos = math.sin(theta), math.cos(theta)
+        w1, w2 = tip_velocity.tolist()
+        g1, g2 = sin * w1 - cos * w2, cos * w1 + sin * w2  # L(theta) V, eq. (1)
+        r = np.array([v1 - g1, v2 - g2, kappa])
         C = np.zeros((3, N_UNKNOWNS))
         C[0, V1], C[0, THETA] = 1.0, -g2  # d g1/d theta = g2
         C[1, V2], C[1, THETA] = 1.0, g1  # d g2/d theta = -g1
@@ -179,16 +126,16 @@ class LineModel:
         Without a fly (mass and drag zero) they reduce to a free end, f1 = f2 = kappa = 0.
         """
         m, gam, grav = self.fly.mass, self._gamma_fly, self.environment.g_effective
-        v1, v2, theta = yl[V1], yl[V2], yl[THETA]
-        sin, cos = np.sin(theta), np.cos(theta)
-        q1, q2 = td.accel_const[-1]
+        v1, v2, theta, kappa, f1, f2 = yl.tolist()  # scalars as floats: math is cheaper here
+        sin, cos = math.sin(theta), math.cos(theta)
+        q1, q2 = td.accel_const[-1].tolist()
         p1, p2 = sin * q1 - cos * q2, cos * q1 + sin * q2
-        speed = np.hypot(v1, v2)
+        speed = math.hypot(v1, v2)
         r = np.array(
             [
-                m * (td.c * v1 + p1) - m * grav * sin + gam * speed * v1 + yl[F1],  # (39)
-                m * (td.c * v2 + p2) - m * grav * cos + gam * speed * v2 + yl[F2],  # (40)
-                yl[KAPPA],  # (41)
+                m * (td.c * v1 + p1) - m * grav * sin + gam * speed * v1 + f1,  # (39)
+                m * (td.c * v2 + p2) - m * grav * cos + gam * speed * v2 + f2,  # (40)
+                kappa,  # (41)
             ]
         )
         inv = 1.0 / speed if speed > 0 else 0.0
@@ -203,3 +150,56 @@ class LineModel:
         C[1, F2] = 1.0
         C[2, KAPPA] = 1.0
         return r, C
+
+
+_NO_JACOBIAN = np.zeros((1, N_UNKNOWNS, N_UNKNOWNS))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def rhs_nodes(y, c, omega_const, alpha_const, accel_const, mu, ej, ejs, rot, k_t, k_n, w, F, J,
+              jacobian):  # fmt: skip
+    """Eqs. (21)-(31) node by node: F [nn, 6] and, if ``jacobian``, the pattern entries of
+    J [nn, 6, 6] (compiled: one pass over the nodes, no temporaries).
+
+    y [nn, 6]; c (1/s) and omega_const, alpha_const [nn], accel_const [nn, 2] of
+    :class:`~flycast_ros.core.time_scheme.TimeDerivatives`; per node [nn]: mu mass per
+    length (kg/m), ej and ejs bending stiffness and its s-derivative (N m^2, N m), rot rotary
+    inertia (kg m), k_t and k_n the drag factors of (28, 29) (kg/m^2), w the weight per
+    length (N/m).
+    """
+    for j in range(y.shape[0]):
+        v1, v2, theta, kappa, f1, f2 = y[j, 0], y[j, 1], y[j, 2], y[j, 3], y[j, 4], y[j, 5]
+        sin, cos = np.sin(theta), np.cos(theta)
+        # Local components of the history part of the inertial acceleration, L @ accel_const.
+        q1, q2 = accel_const[j, 0], accel_const[j, 1]
+        p1 = sin * q1 - cos * q2
+        p2 = cos * q1 + sin * q2
+        abs1, abs2 = abs(v1), abs(v2)
+        F[j, 0] = kappa * v2  # (21)
+        F[j, 1] = -kappa * v1 + (c * theta + omega_const[j])  # (22): -kappa v1 + theta_t
+        F[j, 2] = kappa  # (23)
+        # (24): (-f2 - EJ' kappa + I theta_tt) / EJ, theta_tt = c^2 theta + alpha_const
+        F[j, 3] = (-f2 - ejs[j] * kappa + rot[j] * (c * c * theta + alpha_const[j])) / ej[j]
+        # (25), (26) with F1 = h1 + rho g A sin(theta), F2 = h2 + rho g A cos(theta) (28-31);
+        # mu acc1 = mu (c v1 + p1) = dv1/dt - th_t v2, mu acc2 likewise (49)
+        F[j, 4] = kappa * f2 + k_t[j] * v1 * abs1 - w[j] * sin + mu[j] * (c * v1 + p1)
+        F[j, 5] = -kappa * f1 + k_n[j] * v2 * abs2 - w[j] * cos + mu[j] * (c * v2 + p2)
+        if not jacobian:
+            continue
+        J[j, 0, 1] = kappa
+        J[j, 0, 3] = v2
+        J[j, 1, 0] = -kappa
+        J[j, 1, 2] = c
+        J[j, 1, 3] = -v1
+        J[j, 2, 3] = 1.0
+        J[j, 3, 2] = rot[j] * c * c / ej[j]
+        J[j, 3, 3] = -ejs[j] / ej[j]
+        J[j, 3, 5] = -1.0 / ej[j]
+        J[j, 4, 0] = 2.0 * k_t[j] * abs1 + mu[j] * c
+        J[j, 4, 2] = -w[j] * cos + mu[j] * p2
+        J[j, 4, 3] = f2
+        J[j, 4, 5] = kappa
+        J[j, 5, 1] = 2.0 * k_n[j] * abs2 + mu[j] * c
+        J[j, 5, 2] = w[j] * sin - mu[j] * p1
+        J[j, 5, 3] = -f1
+        J[j, 5, 4] = -kappa

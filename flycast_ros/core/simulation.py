@@ -16,7 +16,12 @@ from flycast_ros.core.model import F1, F2, KAPPA, THETA, V1, V2, LineModel, to_i
 from flycast_ros.core.rod_tip import RodTipMotion
 from flycast_ros.core.schedule import StepOutcome
 from flycast_ros.core.solvers.common import SolveResult
-from flycast_ros.core.time_scheme import GeneralizedTrapezoid, History, TimeDerivatives
+from flycast_ros.core.time_scheme import (
+    GeneralizedTrapezoid,
+    History,
+    TimeDerivatives,
+    TimeScheme,
+)
 
 
 class SolverFailure(RuntimeError):
@@ -61,7 +66,8 @@ def theta_from_direction(direction: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class StepReport:
     """One accepted step: end time t (s), its size dt (s), Newton iterations of the accepted
-    solve, retries (failed or rejected attempts before it) and the predictor differences."""
+    solve, retries (failed or rejected attempts before it), the predictor differences, and
+    the Jacobians factorised in the accepted solve."""
 
     t: float
     dt: float
@@ -69,6 +75,7 @@ class StepReport:
     retries: int
     theta_error: float
     velocity_error: float
+    factorizations: int = 0
 
 
 @dataclass(frozen=True)
@@ -103,7 +110,7 @@ class Simulator:
         self,
         model: LineModel,
         solver: BoundaryValueSolver,
-        scheme: GeneralizedTrapezoid,
+        scheme: TimeScheme,
         schedule: Schedule,
         initial_theta: np.ndarray,
         max_retries: int = 6,
@@ -123,12 +130,13 @@ class Simulator:
         self.y[:, THETA] = theta
         self.y[:, KAPPA] = np.gradient(theta, self.model.grid.s)
         self.y[[0, -1], KAPPA] = 0.0
+        self._y_rate = np.zeros_like(self.y)  # (y - y_previous) / dt of the last step
         self.tip_position = np.zeros(2)  # paper frame
         self._tip_velocity = np.zeros(2)  # paper frame, at self.time
         self.last_dt, self.last_iterations = 0.0, 0
         self.schedule.reset()
 
-    def _step_scheme(self) -> GeneralizedTrapezoid:
+    def _step_scheme(self) -> TimeScheme:
         """The scheme of the next step: backward Euler (gamma = 1) for the first step from rest.
 
         At rest the history holds zero accelerations, which is not the line's true initial
@@ -156,7 +164,10 @@ class Simulator:
                 outcome = StepOutcome(dt, result.iterations, theta_err, vel_err)
                 if self.schedule.accept(outcome):
                     self._commit(result.y, dt, v_tip, result.iterations)
-                    return StepReport(self.time, dt, result.iterations, retries, theta_err, vel_err)
+                    return StepReport(
+                        self.time, dt, result.iterations, retries, theta_err, vel_err,
+                        result.factorizations,
+                    )  # fmt: skip
                 dt = min(dt, self.schedule.propose(self.time, rod_tip))
             else:
                 dt *= 0.5
@@ -177,7 +188,10 @@ class Simulator:
         td = self._step_scheme().derivatives(hist, dt)
         v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
         theta_pred, vel_pred = self._step_scheme().predict(hist, dt)
-        guess = self.y.copy()
+        # Newton's first guess: kappa and the forces extrapolated linearly in time (they
+        # change by percents per step in the fine phase, which would cost an iteration),
+        # theta and the velocity from the scheme's Taylor predictor.
+        guess = self.y + dt * self._y_rate
         guess[:, THETA] = theta_pred
         guess[:, [V1, V2]] = to_local(theta_pred, vel_pred)
         result = self.solver.solve(self.model, td, v_tip, guess)
@@ -195,6 +209,7 @@ class Simulator:
         self.history = self._step_scheme().advance(self.history, dt, y[:, THETA], velocity)
         self.tip_position = self.tip_position + 0.5 * dt * (self._tip_velocity + v_tip)
         self._tip_velocity = v_tip
+        self._y_rate = (y - self.y) / dt
         self.y = y
         self.time += dt
         self.last_dt, self.last_iterations = dt, iterations
@@ -206,12 +221,17 @@ class Simulator:
         steps = self.model.grid.ds * np.stack((np.sin(mid), -np.cos(mid)), -1)
         return self.tip_position + np.vstack((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
 
+    def end_velocities(self) -> np.ndarray:
+        """Inertial velocities [2, 2] of the rod-tip end and of the fly end, REP-103 (x, z), m/s."""
+        ends = self.y[[0, -1]]
+        return paper_to_rep(to_inertial(ends[:, THETA], ends[:, [V1, V2]]))
+
     def snapshot(self) -> LineSnapshot:
         """The current line state in REP-103."""
         y = self.y
         theta = y[:, THETA]
         pos = paper_to_rep(self.positions())
-        vel = paper_to_rep(to_inertial(theta[[0, -1]], y[[0, -1]][:, [V1, V2]]))
+        vel = self.end_velocities()
         a1 = np.array([np.sin(theta[0]), -np.cos(theta[0])])
         a2 = np.array([np.cos(theta[0]), np.sin(theta[0])])
         force = paper_to_rep(y[0, F1] * a1 + y[0, F2] * a2)

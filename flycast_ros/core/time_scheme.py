@@ -1,15 +1,21 @@
-"""Newmark-like time discretisation of the paper, eqs. (46)-(49).
+"""Time discretisations: the paper's Newmark-like scheme, eqs. (46)-(49), and BDF2.
 
-``dz/dt(t_n) = (z_n - z_{n-1}) / (gamma dt) - beta dz/dt(t_{n-1})``, ``beta = (1 - gamma) / gamma``:
-the generalised trapezoidal rule, applied to theta (giving theta_t), to theta_t (giving
-theta_tt) and to the inertial velocity (giving the inertial acceleration, eq. 49). Every
-discretised rate is affine in the current unknowns; :class:`TimeDerivatives` carries those
-affine maps to the model so that the model knows nothing of the scheme.
+Paper: ``dz/dt(t_n) = (z_n - z_{n-1}) / (gamma dt) - beta dz/dt(t_{n-1})``,
+``beta = (1 - gamma) / gamma``: the generalised trapezoidal rule, applied to theta (giving
+theta_t), to theta_t (giving theta_tt) and to the inertial velocity (giving the inertial
+acceleration, eq. 49). First order for gamma > 0.5 (the paper's 0.6 damps the stiff modes).
+:class:`BDF2` applies the second-order backward differentiation formula to the same three
+quantities instead: second order and still L-stable (it damps the stiff bending modes as
+gamma = 0.6 does, without the O(dt) error).
+
+Every discretised rate is affine in the current unknowns; :class:`TimeDerivatives` carries
+those affine maps to the model so that the model knows nothing of the scheme.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Protocol
 
 import numpy as np
 
@@ -35,13 +41,19 @@ class TimeDerivatives:
 
 @dataclass
 class History:
-    """What the scheme keeps from the previous time level, per node (arrays [nn] or [nn, 2])."""
+    """What the schemes keep from the previous time level, per node (arrays [nn] or [nn, 2]).
+
+    ``dt`` (s) is the step that led to this level and ``previous`` the level before it (with
+    no ``previous`` of its own), both for the two-step :class:`BDF2`; None at rest.
+    """
 
     theta: np.ndarray  # rad
     theta_t: np.ndarray  # rad/s
     theta_tt: np.ndarray  # rad/s^2
     velocity: np.ndarray  # inertial velocity Xdot, [nn, 2], m/s
     acceleration: np.ndarray  # inertial acceleration Xddot, [nn, 2], m/s^2
+    dt: float = 0.0
+    previous: History | None = None
 
     @classmethod
     def at_rest(cls, theta: np.ndarray) -> History:
@@ -57,7 +69,46 @@ class History:
             self.theta_tt.copy(),
             self.velocity.copy(),
             self.acceleration.copy(),
+            self.dt,
+            None if self.previous is None else self.previous.copy(),
         )
+
+    def level_after(
+        self, dt: float, td: TimeDerivatives, theta: np.ndarray, velocity: np.ndarray
+    ) -> History:
+        """The next level: converged ``theta`` [nn], inertial ``velocity`` [nn, 2] after a step
+        of ``dt`` whose rates are ``td``; this level becomes its ``previous``."""
+        return History(
+            theta=theta.copy(),
+            theta_t=td.c * theta + td.omega_const,
+            theta_tt=td.c**2 * theta + td.alpha_const,
+            velocity=velocity.copy(),
+            acceleration=td.c * velocity + td.accel_const,
+            dt=dt,
+            previous=replace(self, previous=None),
+        )
+
+    def predict(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Taylor predictor of theta [nn] and inertial velocity [nn, 2] after ``dt``.
+
+        Used as Newton's first guess and, compared with the converged step, as the
+        local error estimate of the adaptive schedule.
+        """
+        theta = self.theta + dt * self.theta_t + 0.5 * dt * dt * self.theta_tt
+        velocity = self.velocity + dt * self.acceleration
+        return theta, velocity
+
+
+class TimeScheme(Protocol):
+    """What the simulator needs of a time discretisation."""
+
+    def derivatives(self, history: History, dt: float) -> TimeDerivatives: ...
+
+    def advance(
+        self, history: History, dt: float, theta: np.ndarray, velocity: np.ndarray
+    ) -> History: ...
+
+    def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -84,21 +135,43 @@ class GeneralizedTrapezoid:
         self, history: History, dt: float, theta: np.ndarray, velocity: np.ndarray
     ) -> History:
         """History at the new level: converged ``theta`` [nn], inertial ``velocity`` [nn, 2]."""
-        td = self.derivatives(history, dt)
-        return History(
-            theta=theta.copy(),
-            theta_t=td.c * theta + td.omega_const,
-            theta_tt=td.c**2 * theta + td.alpha_const,
-            velocity=velocity.copy(),
-            acceleration=td.c * velocity + td.accel_const,
-        )
+        return history.level_after(dt, self.derivatives(history, dt), theta, velocity)
 
     def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Taylor predictor of theta [nn] and inertial velocity [nn, 2] after ``dt``.
+        """Taylor predictor (:meth:`History.predict`)."""
+        return history.predict(dt)
 
-        Used as Newton's first guess and, compared with the converged step, as the
-        local error estimate of the adaptive schedule.
-        """
-        theta = history.theta + dt * history.theta_t + 0.5 * dt * dt * history.theta_tt
-        velocity = history.velocity + dt * history.acceleration
-        return theta, velocity
+
+@dataclass(frozen=True)
+class BDF2:
+    """Variable-step BDF2: ``dz/dt(t_n) = c z_n - a1 z_{n-1} + a2 z_{n-2}`` with
+    ``w = dt_n / dt_{n-1}``, ``c = (1 + 2w) / ((1 + w) dt_n)``, ``a1 = (1 + w) / dt_n``,
+    ``a2 = w^2 / ((1 + w) dt_n)``; exact for quadratics in t, zero-stable for w < 1 + sqrt(2).
+
+    Applied to theta, theta_t and the inertial velocity as the paper's scheme is. Without a
+    level before the previous one (the first step) it is backward Euler.
+    """
+
+    def derivatives(self, history: History, dt: float) -> TimeDerivatives:
+        """The affine maps of the discretised rates, for a step of ``dt`` s from ``history``."""
+        prev = history.previous
+        if prev is None:
+            return GeneralizedTrapezoid(1.0).derivatives(history, dt)
+        w = dt / history.dt
+        c = (1.0 + 2.0 * w) / ((1.0 + w) * dt)
+        a1, a2 = (1.0 + w) / dt, w * w / ((1.0 + w) * dt)
+        omega_const = a2 * prev.theta - a1 * history.theta
+        # theta_tt = c theta_t + a2 theta_t' - a1 theta_t, theta_t = c theta + omega_const
+        alpha_const = c * omega_const + a2 * prev.theta_t - a1 * history.theta_t
+        accel_const = a2 * prev.velocity - a1 * history.velocity
+        return TimeDerivatives(c, omega_const, alpha_const, accel_const)
+
+    def advance(
+        self, history: History, dt: float, theta: np.ndarray, velocity: np.ndarray
+    ) -> History:
+        """History at the new level: converged ``theta`` [nn], inertial ``velocity`` [nn, 2]."""
+        return history.level_after(dt, self.derivatives(history, dt), theta, velocity)
+
+    def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Taylor predictor (:meth:`History.predict`)."""
+        return history.predict(dt)

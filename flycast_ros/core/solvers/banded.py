@@ -2,8 +2,8 @@
 
 Rows: the three rod-tip conditions, then six equations per interval, then the three fly
 conditions; unknowns node by node. Every row touches at most two neighbouring nodes, so the
-Jacobian is banded and each Newton iteration costs O(nn) with LAPACK's banded LU (``gbsv``,
-called directly on a preallocated buffer).
+Jacobian is banded and each Newton iteration costs O(nn) with LAPACK's banded LU (``gbtrf``,
+``gbtrs``, called directly on a preallocated buffer).
 
 Only the structurally non-zero entries of dF/dy enter (:data:`~flycast_ros.core.model.
 JACOBIAN_PATTERN`), so the order of the unknowns within a node and of the equations within
@@ -17,6 +17,13 @@ the pattern sits at a fixed offset plus 6 * ldab per node, so every entry of eve
 written by one strided copy; the rest of the band (zeros and the identity of the box
 scheme) comes from a template copied in before each assembly, since the LU overwrites it.
 The buffers are kept per thread and per node count.
+
+Factorisations are reused (a chord, or modified Newton, iteration): the LU of the last
+Jacobian is kept with the buffers and used for further iterations, within the step and into
+the next steps, while the iteration contracts fast enough
+(:func:`~flycast_ros.core.solvers.common.newton_iterate`). A back substitution costs about
+a third of a factorisation, and the residual alone about a third of the residual with its
+Jacobian.
 """
 
 from __future__ import annotations
@@ -38,7 +45,7 @@ from flycast_ros.core.model import (
     V2,
     LineModel,
 )
-from flycast_ros.core.solvers.common import NewtonSettings, SolveResult, relative_change
+from flycast_ros.core.solvers.common import NewtonSettings, SolveResult, newton_iterate
 from flycast_ros.core.time_scheme import TimeDerivatives
 
 # Position of unknown p within its node's six columns, and of interval equation k within
@@ -62,8 +69,8 @@ def _bandwidths() -> tuple[int, int]:
 
 
 KL, KU = _bandwidths()
-_LDAB = 2 * KL + KU + 1  # band storage rows gbsv needs (kl extra for the LU's fill-in)
-_GBSV = get_lapack_funcs(("gbsv",), (np.zeros((1, 1)),))[0]
+_LDAB = 2 * KL + KU + 1  # band storage rows gbtrf needs (kl extra for the LU's fill-in)
+_GBTRF, _GBTRS = get_lapack_funcs(("gbtrf", "gbtrs"), (np.zeros((1, 1)),))
 _LOCAL = threading.local()
 
 
@@ -81,7 +88,7 @@ class _Workspace:
         self.F = np.empty((nn, N_UNKNOWNS))
         self.J = np.zeros((nn, N_UNKNOWNS, N_UNKNOWNS))  # entries off the pattern stay 0
         self.flat = np.zeros(_LDAB * n)
-        self.ab = self.flat.reshape(n, _LDAB).T  # [ldab, n], Fortran order: gbsv copies nothing
+        self.ab = self.flat.reshape(n, _LDAB).T  # [ldab, n], Fortran order: LAPACK copies nothing
         self.template = np.zeros(_LDAB * n)
         step = N_UNKNOWNS * _LDAB  # one node further along the band
         # Strided views, one per pattern entry (i, k): dR_j/dy_j (nodes 0..nn-2, interval j)
@@ -109,6 +116,9 @@ class _Workspace:
         self.R = np.empty((nn - 1, N_UNKNOWNS))
         self.Fsum = np.empty((nn - 1, N_UNKNOWNS))
         self.diag = np.empty(nn)
+        # The LU factors in ``ab`` are those of ``factors_of``'s Jacobian (None: not valid).
+        self.ipiv: np.ndarray | None = None
+        self.factors_of: LineModel | None = None
 
 
 def _workspace(nn: int) -> _Workspace:
@@ -124,9 +134,15 @@ def _workspace(nn: int) -> _Workspace:
 
 
 def assemble(
-    ws: _Workspace, model: LineModel, y: np.ndarray, td: TimeDerivatives, tip_velocity: np.ndarray
+    ws: _Workspace,
+    model: LineModel,
+    y: np.ndarray,
+    td: TimeDerivatives,
+    tip_velocity: np.ndarray,
+    jacobian: bool = True,
 ) -> None:
-    """Residual (into ``ws.rhs``) and Jacobian (into the band ``ws.ab``) of the whole system.
+    """Residual (into ``ws.rhs``) and, if ``jacobian``, the Jacobian (into the band ``ws.ab``)
+    of the whole system; without it the band (holding the LU factors) is left alone.
 
     The same equations, and the same floating-point operations, as
     :func:`~flycast_ros.core.solvers.common.interval_residual` with the end conditions of
@@ -134,7 +150,7 @@ def assemble(
     """
     h = model.grid.ds
     F, J = ws.F, ws.J
-    model.rhs_into(y, td, F, J)
+    model.rhs_into(y, td, F, J if jacobian else None)
     # R_j = y_{j+1} - y_j - h/2 (F_j + F_{j+1})
     np.add(F[:-1], F[1:], out=ws.Fsum)
     ws.Fsum *= 0.5 * h
@@ -145,6 +161,8 @@ def assemble(
     rl, Cl = model.fly_condition(y[-1], td)
     ws.rhs[:3] = r0
     ws.rhs[-3:] = rl
+    if not jacobian:
+        return
     # Band: dR_j/dy_j = -I - h/2 J_j, dR_{j-1}/dy_j = I - h/2 J_j.
     np.copyto(ws.flat, ws.template)
     scale = -0.5 * h
@@ -162,14 +180,17 @@ def assemble(
 
 @dataclass(frozen=True)
 class BandedSolver:
-    """Newton's method on the discretised problem, banded LU per iteration.
+    """Newton's method on the discretised problem, banded LU, factorisations reused.
 
     ``max_theta_step`` (rad) scales down any Newton update that turns a node by more,
     which keeps the first iterations of a violent step from jumping to a far branch.
+    ``reuse_factors`` False evaluates and factorises the Jacobian at every iterate (full
+    Newton; the same solution to the tolerance, at about twice the cost).
     """
 
     newton: NewtonSettings = NewtonSettings()
     max_theta_step: float = 0.5
+    reuse_factors: bool = True
 
     name = "banded"
 
@@ -186,23 +207,25 @@ class BandedSolver:
         """
         y = np.array(y_guess, dtype=float)
         nn = y.shape[0]
-        floors = self.newton.floor_vector()
         ws = _workspace(nn)
-        change = np.inf
-        for iteration in range(1, self.newton.max_iterations + 1):
+
+        def factorise(y: np.ndarray) -> bool:
+            ws.factors_of = None
             assemble(ws, model, y, td, tip_velocity)
-            _, _, dz, info = _GBSV(KL, KU, ws.ab, ws.rhs, overwrite_ab=1, overwrite_b=1)
-            if info != 0:
-                return SolveResult(y, False, iteration, np.inf, {"reason": "singular"})
-            dy = np.take(dz.reshape(nn, N_UNKNOWNS), _COLUMN, axis=1)  # dy[j, p] = dz[6j + col p]
-            if not np.isfinite(dy).all():
-                return SolveResult(y, False, iteration, np.inf, {"reason": "non-finite"})
-            turn = np.max(np.abs(dy[:, THETA]))
-            if turn > self.max_theta_step:
-                dy *= self.max_theta_step / turn
-            y_new = y - dy
-            change = relative_change(y_new, y, floors)
-            y = y_new
-            if change < self.newton.tolerance and turn <= self.max_theta_step:
-                return SolveResult(y, True, iteration, change)
-        return SolveResult(y, False, self.newton.max_iterations, change, {"reason": "budget"})
+            _, ws.ipiv, info = _GBTRF(ws.ab, KL, KU, overwrite_ab=1)
+            ws.factors_of = model if info == 0 else None
+            return info == 0
+
+        def update(y: np.ndarray, fresh: bool) -> np.ndarray:
+            if not fresh:  # factorise() assembled the residual at this iterate already
+                assemble(ws, model, y, td, tip_velocity, jacobian=False)
+            dz, _ = _GBTRS(ws.ab, KL, KU, ws.rhs, ws.ipiv, overwrite_b=1)
+            return np.take(dz.reshape(nn, N_UNKNOWNS), _COLUMN, axis=1)  # dy[j, p] = dz[6j + col p]
+
+        reuse = self.reuse_factors and ws.factors_of is model
+        result = newton_iterate(
+            y, factorise, update, self.newton, self.max_theta_step, self.reuse_factors, reuse
+        )
+        if not result.converged:
+            ws.factors_of = None
+        return result

@@ -2,17 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
-from flycast_ros.core.model import LineModel
+from flycast_ros.core.model import THETA, LineModel
 from flycast_ros.core.time_scheme import TimeDerivatives
 
 # Magnitudes below which a component counts as zero in the relative change (66):
 # v (m/s), theta (rad), kappa (1/m), f (N). Components pass through zero, so the
 # paper's plain relative change needs this guard.
 DEFAULT_FLOORS = (0.01, 1e-3, 0.1, 1e-3)
+CHORD_RATE = 0.5
+"""Contraction rate (ratio of successive relative changes) from which a chord iteration
+evaluates and factorises the Jacobian again."""
+CHORD_MAX_AHEAD = 3
+"""Chord iterations ahead beyond which a new factorisation is cheaper (:func:`_chord_too_slow`)."""
+CHORD_ERROR = 0.01
+"""Share of the tolerance that the estimated remaining error of a chord iteration must be
+below to count as converged (see :func:`newton_iterate`)."""
 
 
 @dataclass(frozen=True)
@@ -36,7 +46,9 @@ class SolveResult:
     """Outcome of one boundary-value solve.
 
     y: [nn, 6] the last iterate; converged: the relative change fell below the tolerance
-    with finite values; iterations: linear solves done; change: the last relative change (66).
+    with finite values; iterations: linear solves done; change: the last relative change (66);
+    factorizations: Jacobians evaluated and factorised (a solver that reuses them does fewer
+    than one per iteration).
     """
 
     y: np.ndarray
@@ -44,11 +56,20 @@ class SolveResult:
     iterations: int
     change: float
     notes: dict = field(default_factory=dict)
+    factorizations: int = 0
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def relative_change(y_new: np.ndarray, y_old: np.ndarray, floors: np.ndarray) -> float:
-    """Eq. (66) guarded: max over nodes and components of |y - y*| / (|y*| + floor)."""
-    return float(np.max(np.abs(y_new - y_old) / (np.abs(y_old) + floors)))
+    """Eq. (66) guarded: max over nodes and components of |y - y*| / (|y*| + floor);
+    y_new, y_old [nn, 6], floors [6]; NaN if any term is NaN (compiled: no temporaries)."""
+    worst = 0.0
+    for j in range(y_new.shape[0]):
+        for p in range(y_new.shape[1]):
+            term = abs(y_new[j, p] - y_old[j, p]) / (abs(y_old[j, p]) + floors[p])
+            if not term <= worst:
+                worst = term
+    return worst
 
 
 def interval_residual(model: LineModel, y: np.ndarray, td: TimeDerivatives, jacobian: bool = True):
@@ -66,3 +87,72 @@ def interval_residual(model: LineModel, y: np.ndarray, td: TimeDerivatives, jaco
     R = y[1:] - y[:-1] - 0.5 * h * (F[:-1] + F[1:])
     eye = np.eye(y.shape[1])
     return R, -eye - 0.5 * h * J[:-1], eye - 0.5 * h * J[1:]
+
+
+def _chord_too_slow(change: float, rate: float, target: float) -> bool:
+    """Whether to factorise again rather than go on with the old factors: the contraction
+    ``rate`` is at least :data:`CHORD_RATE`, or more than :data:`CHORD_MAX_AHEAD` further
+    iterations at this rate would be needed to bring the estimated error below ``target``.
+    A factorisation with its Jacobian costs about three back substitutions with residuals."""
+    if not rate < CHORD_RATE:
+        return rate >= CHORD_RATE  # False while the rate is unknown (nan)
+    error = change * rate / (1.0 - rate)
+    return rate > 0.0 and error > target and np.log(target / error) / np.log(rate) > CHORD_MAX_AHEAD
+
+
+def newton_iterate(
+    y: np.ndarray,
+    factorise: Callable[[np.ndarray], bool],
+    update: Callable[[np.ndarray, bool], np.ndarray],
+    settings: NewtonSettings,
+    max_theta_step: float,
+    reuse_factors: bool,
+    factors_valid: bool,
+) -> SolveResult:
+    """Newton's method from ``y`` [nn, 6], reusing factorisations (a chord iteration).
+
+    ``factorise(y)`` evaluates the Jacobian at ``y`` and factorises it (False: singular);
+    ``update(y, fresh)`` returns the update dy [nn, 6] (y_new = y - dy) from the residual at
+    ``y`` and the current factors (``fresh``: factorise just saw this ``y``).
+    ``factors_valid``: the factors left by the last call belong to this problem and may be
+    used first; ``reuse_factors`` False factorises at every iterate (full Newton).
+
+    Stopping rule (66): the relative change below the tolerance. After an iteration on the
+    Jacobian of its own iterate Newton's remaining error is of the order of the change
+    squared, far below the tolerance. After one on an older Jacobian, which converges only
+    linearly, the remaining error estimated from the observed contraction rate, change *
+    rate / (1 - rate), must also be below :data:`CHORD_ERROR` times the tolerance, so that
+    reuse does not cost accuracy. ``max_theta_step`` (rad) scales down any update that turns
+    a node by more, which keeps the first iterations of a violent step from jumping to a far
+    branch.
+    """
+    floors = settings.floor_vector()
+    tol = settings.tolerance
+    current = factors_valid
+    change, last_change, factorizations = np.inf, np.inf, 0
+    for iteration in range(1, settings.max_iterations + 1):
+        fresh = not current  # the Jacobian of this iterate
+        if fresh:
+            factorizations += 1
+            if not factorise(y):
+                return SolveResult(y, False, iteration, np.inf, {"reason": "singular"},
+                                   factorizations)  # fmt: skip
+            current = reuse_factors
+        dy = update(y, fresh)
+        if not np.isfinite(dy).all():
+            return SolveResult(y, False, iteration, np.inf, {"reason": "non-finite"},
+                               factorizations)  # fmt: skip
+        turn = np.max(np.abs(dy[:, THETA]))
+        if turn > max_theta_step:
+            dy = dy * (max_theta_step / turn)
+        y_new = y - dy
+        last_change, change = change, relative_change(y_new, y, floors)
+        y = y_new
+        rate = change / last_change if np.isfinite(last_change) else np.nan  # nan: unknown
+        if change < tol and turn <= max_theta_step:
+            if fresh or (rate < CHORD_RATE and change * rate / (1.0 - rate) < CHORD_ERROR * tol):
+                return SolveResult(y, True, iteration, change, {}, factorizations)
+        if not fresh and _chord_too_slow(change, rate, CHORD_ERROR * tol):
+            current = False  # a new Jacobian at the next iterate
+    return SolveResult(y, False, settings.max_iterations, change, {"reason": "budget"},
+                       factorizations)  # fmt: skip

@@ -1,0 +1,222 @@
+"""Block elimination: the box-scheme system solved node by node, compiled.
+
+The same equations as :mod:`~flycast_ros.core.solvers.banded` (rod-tip conditions, the
+trapezoidal box scheme on every interval, fly conditions), the same unknowns, the same
+solution to round-off, but a linear solver written for this one structure instead of a
+general band. Walking from the rod tip to the fly, the three equations left over from the
+previous node (at the rod tip: its three conditions) and the six of the next interval
+form a 9 x 12 block on the unknowns of nodes j and j + 1. Gaussian elimination with
+partial pivoting on node j's six columns (pivots among those nine rows, which are all the
+rows that touch node j: exactly the choice of partial pivoting on the whole matrix in this
+order) leaves six rows that give node j from node j + 1 and three rows on node j + 1 alone,
+carried to the next block. At the fly the three carried rows and the three fly conditions
+give node nn - 1; back substitution gives the rest.
+
+Each node costs a 9 x 12 elimination of fixed size (about 300 multiply-adds) in compiled
+code; a new right-hand side (a chord iteration) costs about 90. The factors are kept and
+reused as :func:`~flycast_ros.core.solvers.common.newton_iterate` decides.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from flycast_ros.core.model import N_UNKNOWNS, LineModel
+from flycast_ros.core.solvers.common import NewtonSettings, SolveResult, newton_iterate
+from flycast_ros.core.time_scheme import TimeDerivatives
+
+_LOCAL = threading.local()
+_N = N_UNKNOWNS
+_TIP = 3  # rod-tip conditions, and rows carried from block to block
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _factorise(J, h, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - compiled
+    """LU factors of the step's Jacobian: J [nn, 6, 6] dF/dy per node, h = ds (m),
+    C0 and Cl [3, 6] the end conditions' Jacobians. Writes W [nn-1, 9, 12] (multipliers
+    below, U and the coupling to the next node above), piv [nn-1, 6], final [6, 6] and
+    final_piv [6]. Returns 0, or j + 1 if the elimination met a zero pivot at node j."""
+    nn = J.shape[0]
+    for j in range(nn - 1):
+        w = W[j]
+        w[:] = 0.0
+        if j == 0:
+            w[:_TIP, :_N] = C0
+        else:
+            w[:_TIP, :_N] = W[j - 1, _N:, _N:]
+        for i in range(_N):  # interval j: dR/dy_j = -I - h/2 J_j, dR/dy_j+1 = I - h/2 J_j+1
+            for k in range(_N):
+                w[_TIP + i, k] = -0.5 * h * J[j, i, k]
+                w[_TIP + i, _N + k] = -0.5 * h * J[j + 1, i, k]
+            w[_TIP + i, i] -= 1.0
+            w[_TIP + i, _N + i] += 1.0
+        for k in range(_N):
+            p = k
+            for i in range(k + 1, _TIP + _N):
+                if abs(w[i, k]) > abs(w[p, k]):
+                    p = i
+            piv[j, k] = p
+            if w[p, k] == 0.0:
+                return j + 1
+            if p != k:
+                for m in range(k, 2 * _N):
+                    w[k, m], w[p, m] = w[p, m], w[k, m]
+            for i in range(k + 1, _TIP + _N):
+                f = w[i, k] / w[k, k]
+                w[i, k] = f
+                if f != 0.0:
+                    for m in range(k + 1, 2 * _N):
+                        w[i, m] -= f * w[k, m]
+    final[:_TIP] = W[nn - 2, _N:, _N:]
+    final[_TIP:] = Cl
+    for k in range(_N):
+        p = k
+        for i in range(k + 1, _N):
+            if abs(final[i, k]) > abs(final[p, k]):
+                p = i
+        final_piv[k] = p
+        if final[p, k] == 0.0:
+            return nn
+        if p != k:
+            for m in range(k, _N):
+                final[k, m], final[p, m] = final[p, m], final[k, m]
+        for i in range(k + 1, _N):
+            f = final[i, k] / final[k, k]
+            final[i, k] = f
+            for m in range(k + 1, _N):
+                final[i, m] -= f * final[k, m]
+    return 0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cover - compiled
+    """Newton update z [nn, 6] = M^-1 residual with the factors of :func:`_factorise`.
+
+    The residual: r0 [3] at the rod tip, R_j = y_j+1 - y_j - h/2 (F_j + F_j+1) on every
+    interval (y, F [nn, 6]), rl [3] at the fly. top [nn-1, 6] is scratch."""
+    nn = y.shape[0]
+    b = np.empty(_TIP + _N)
+    carry = np.empty(_TIP)
+    carry[:] = r0
+    for j in range(nn - 1):
+        b[:_TIP] = carry
+        for i in range(_N):
+            b[_TIP + i] = y[j + 1, i] - y[j, i] - 0.5 * h * (F[j, i] + F[j + 1, i])
+        w = W[j]
+        for k in range(_N):
+            p = piv[j, k]
+            if p != k:
+                b[k], b[p] = b[p], b[k]
+            for i in range(k + 1, _TIP + _N):
+                b[i] -= w[i, k] * b[k]
+        top[j] = b[:_N]
+        carry[:] = b[_N:]
+    last = np.empty(_N)
+    last[:_TIP] = carry
+    last[_TIP:] = rl
+    for k in range(_N):
+        p = final_piv[k]
+        if p != k:
+            last[k], last[p] = last[p], last[k]
+        for i in range(k + 1, _N):
+            last[i] -= final[i, k] * last[k]
+    for k in range(_N - 1, -1, -1):
+        acc = last[k]
+        for m in range(k + 1, _N):
+            acc -= final[k, m] * z[nn - 1, m]
+        z[nn - 1, k] = acc / final[k, k]
+    for j in range(nn - 2, -1, -1):
+        w = W[j]
+        for k in range(_N - 1, -1, -1):
+            acc = top[j, k]
+            for m in range(_N):
+                acc -= w[k, _N + m] * z[j + 1, m]
+            for m in range(k + 1, _N):
+                acc -= w[k, m] * z[j, m]
+            z[j, k] = acc / w[k, k]
+
+
+class _Workspace:
+    """Buffers of one node count: F, J, the factors, scratch and the update."""
+
+    def __init__(self, nn: int) -> None:
+        self.F = np.empty((nn, _N))
+        self.J = np.zeros((nn, _N, _N))  # entries off the pattern stay 0
+        self.W = np.empty((nn - 1, _TIP + _N, 2 * _N))
+        self.piv = np.zeros((nn - 1, _N), dtype=np.int64)
+        self.final = np.empty((_N, _N))
+        self.final_piv = np.zeros(_N, dtype=np.int64)
+        self.top = np.empty((nn - 1, _N))
+        self.z = np.empty((nn, _N))
+        self.factors_of: LineModel | None = None  # the model whose Jacobian W holds
+
+
+def _workspace(nn: int) -> _Workspace:
+    cache = getattr(_LOCAL, "cache", None)
+    if cache is None:
+        cache = _LOCAL.cache = {}
+    ws = cache.get(nn)
+    if ws is None:
+        if len(cache) >= 8:
+            cache.clear()
+        ws = cache[nn] = _Workspace(nn)
+    return ws
+
+
+@dataclass(frozen=True)
+class BlockSolver:
+    """Newton's method on the discretised problem, block elimination, factorisations reused.
+
+    Parameters as :class:`~flycast_ros.core.solvers.banded.BandedSolver`'s.
+    """
+
+    newton: NewtonSettings = NewtonSettings()
+    max_theta_step: float = 0.5
+    reuse_factors: bool = True
+
+    name = "block"
+
+    def solve(
+        self,
+        model: LineModel,
+        td: TimeDerivatives,
+        tip_velocity: np.ndarray,
+        y_guess: np.ndarray,
+    ) -> SolveResult:
+        """Solve the step's two-point problem from ``y_guess`` [nn, 6].
+
+        ``tip_velocity`` [2]: the rod tip's inertial velocity (paper frame), m/s.
+        """
+        y = np.array(y_guess, dtype=float)
+        ws = _workspace(y.shape[0])
+        h = model.grid.ds
+
+        def factorise(y: np.ndarray) -> bool:
+            ws.factors_of = None
+            model.rhs_into(y, td, ws.F, ws.J)
+            _, C0 = model.rod_tip_condition(y[0], tip_velocity)
+            _, Cl = model.fly_condition(y[-1], td)
+            if _factorise(ws.J, h, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0:
+                return False
+            ws.factors_of = model
+            return True
+
+        def update(y: np.ndarray, fresh: bool) -> np.ndarray:
+            if not fresh:  # factorise() evaluated F at this iterate already
+                model.rhs_into(y, td, ws.F)
+            r0, _ = model.rod_tip_condition(y[0], tip_velocity)
+            rl, _ = model.fly_condition(y[-1], td)
+            _solve(y, ws.F, h, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
+            return ws.z
+
+        reuse = self.reuse_factors and ws.factors_of is model
+        result = newton_iterate(
+            y, factorise, update, self.newton, self.max_theta_step, self.reuse_factors, reuse
+        )
+        if not result.converged:
+            ws.factors_of = None
+        return result

@@ -1,0 +1,132 @@
+"""The compiled block elimination, factor reuse (chord iterations) and the BDF2 scheme.
+
+Block elimination and LAPACK's banded LU solve the same linear system with partial pivoting
+in different orders, so they agree to round-off (~1e-12 of the entries' scale). Chord
+iterations stop only when their estimated remaining error is below CHORD_ERROR (1 %) of the
+Newton tolerance, so they change a converged step by at most ~1e-6 relative (tolerance
+1e-4); over a cast of hundreds of steps that stays at the micrometre / micronewton level.
+"""
+
+import numpy as np
+import pytest
+
+from flycast_ros.config.scenario import build_simulator, load_scenario_dict
+from flycast_ros.core.cast import run_cast
+from flycast_ros.core.solvers import block
+from flycast_ros.core.solvers.banded import BandedSolver
+from flycast_ros.core.solvers.block import BlockSolver
+from flycast_ros.core.solvers.common import NewtonSettings
+from flycast_ros.core.time_scheme import BDF2, History
+
+
+def _dense_system(J, F, y, h, C0, r0, Cl, rl):
+    """The Newton matrix and residual of the box scheme, assembled densely."""
+    nn = y.shape[0]
+    M, r = np.zeros((6 * nn, 6 * nn)), np.zeros(6 * nn)
+    M[:3, :6], r[:3] = C0, r0
+    for j in range(nn - 1):
+        rows = slice(3 + 6 * j, 9 + 6 * j)
+        M[rows, 6 * j : 6 * j + 6] = -np.eye(6) - 0.5 * h * J[j]
+        M[rows, 6 * j + 6 : 6 * j + 12] = np.eye(6) - 0.5 * h * J[j + 1]
+        r[rows] = y[j + 1] - y[j] - 0.5 * h * (F[j] + F[j + 1])
+    M[-3:, -6:], r[-3:] = Cl, rl
+    return M, r
+
+
+@pytest.mark.parametrize("nn", [2, 3, 7, 40])
+def test_block_elimination_solves_the_dense_system(nn):
+    """Random dense blocks (pivoting exercised everywhere): the update equals a dense solve."""
+    rng = np.random.default_rng(nn)
+    J, F, y = rng.normal(size=(nn, 6, 6)), rng.normal(size=(nn, 6)), rng.normal(size=(nn, 6))
+    C0, Cl, r0, rl = (rng.normal(size=s) for s in ((3, 6), (3, 6), 3, 3))
+    h = 0.3
+    ws = block._Workspace(nn)
+    assert block._factorise(J, h, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) == 0
+    block._solve(y, F, h, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
+    M, r = _dense_system(J, F, y, h, C0, r0, Cl, rl)
+    expected = np.linalg.solve(M, r).reshape(nn, 6)
+    assert np.max(np.abs(ws.z - expected)) < 1e-10 * max(1.0, np.max(np.abs(expected)))
+
+
+def test_block_elimination_reports_a_singular_system():
+    nn = 4
+    J = np.zeros((nn, 6, 6))
+    ws = block._Workspace(nn)
+    C0 = np.zeros((3, 6))  # no rod-tip condition: the matrix is singular
+    Cl = np.eye(6)[:3]
+    assert block._factorise(J, 0.1, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0
+
+
+def _cast(method: str, reuse: bool, duration: float = 0.8):
+    sc = load_scenario_dict(
+        {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse}, "duration": duration}
+    )
+    return run_cast(build_simulator(sc), sc.rod_tip, duration, 0.01)
+
+
+def _largest_differences(a, b) -> tuple[float, float]:
+    """Largest node distance (m) and tension difference (N) over all frames."""
+    return (
+        float(np.max(np.hypot(a.x - b.x, a.z - b.z))),
+        float(np.max(np.abs(a.tension - b.tension))),
+    )
+
+
+def test_block_and_banded_give_the_same_cast():
+    """Full Newton in both (no reuse): the same iterates, so the same cast to round-off;
+    through the stop (0.8 s), adaptive steps, 251 nodes."""
+    banded, blocks = _cast("banded", False), _cast("block", False)
+    np.testing.assert_array_equal(banded.step_iterations, blocks.step_iterations)
+    distance, tension = _largest_differences(banded, blocks)
+    assert distance < 1e-9 and tension < 1e-9
+
+
+@pytest.mark.parametrize("method", ["block", "banded"])
+def test_factor_reuse_keeps_the_cast_and_factorises_less(method):
+    full, chord = _cast(method, False), _cast(method, True)
+    # the same steps accepted (the adaptive schedule sees the predictor differences, which
+    # move by round-off and the chord's tolerance-level error)
+    np.testing.assert_allclose(full.step_t, chord.step_t, rtol=0, atol=1e-5)
+    distance, tension = _largest_differences(full, chord)
+    assert distance < 1e-5 and tension < 1e-5, (distance, tension)
+    assert chord.step_factorizations.sum() < 0.5 * full.step_factorizations.sum()
+    assert np.all(full.step_factorizations == full.step_iterations)
+
+
+def test_solvers_converge_from_a_stale_factorisation_of_another_problem():
+    """Factors left by another line (same node count) are not used: the result is that of a
+    fresh solve."""
+    sc = load_scenario_dict({"solver": {"ds": 0.05, "method": "block"}, "duration": 0.3})
+    sim = build_simulator(sc)
+    sim.advance_to(0.3, sc.rod_tip)
+    other = build_simulator(load_scenario_dict({"solver": {"ds": 0.05}, "line": {"length": 4.0}}))
+    td = sim._step_scheme().derivatives(sim.history, 1e-3)
+    tight = NewtonSettings(tolerance=1e-10)
+    v_tip = np.array([0.0, -20.0])
+    reference = BlockSolver(newton=tight, reuse_factors=False).solve(sim.model, td, v_tip, sim.y)
+    other_td = other._step_scheme().derivatives(other.history, 1e-3)
+    for solver in (BlockSolver(newton=tight), BandedSolver(newton=tight)):
+        solver.solve(other.model, other_td, v_tip, other.y)  # leaves the other line's factors
+        result = solver.solve(sim.model, td, v_tip, sim.y)
+        assert result.converged and result.factorizations >= 1
+        np.testing.assert_allclose(result.y, reference.y, rtol=1e-7, atol=1e-9)
+
+
+def test_bdf2_rates_are_exact_for_quadratics_on_variable_steps():
+    """BDF2's variable-step formula differentiates a quadratic in t exactly: theta = t^2
+    (theta_t = 2t, theta_tt = 2) and velocity (t^2, 3t) on steps growing and shrinking."""
+    scheme = BDF2()
+    t, hist = 0.0, History(np.zeros(1), np.zeros(1), np.full(1, 2.0), np.zeros((1, 2)),
+                           np.array([[0.0, 3.0]]))  # fmt: skip
+    for k, dt in enumerate((1e-3, 1.5e-3, 2e-3, 1e-3, 5e-4, 7e-4, 1.2e-3)):
+        td = scheme.derivatives(hist, dt)
+        t += dt
+        theta = np.array([t * t])
+        velocity = np.array([[t * t, 3.0 * t]])
+        if k >= 1:  # the first step is backward Euler
+            np.testing.assert_allclose(td.c * theta + td.omega_const, [2 * t], rtol=1e-9)
+            np.testing.assert_allclose(td.c * velocity + td.accel_const, [[2 * t, 3.0]],
+                                       rtol=1e-9, atol=1e-9)  # fmt: skip
+        if k >= 3:  # theta_tt differentiates the stored theta_t, exact from the second step on
+            np.testing.assert_allclose(td.c**2 * theta + td.alpha_const, [2.0], rtol=1e-6)
+        hist = scheme.advance(hist, dt, theta, velocity)
