@@ -132,7 +132,9 @@ def test_first_newton_step_is_the_banded_one(ds, t):
     model, st = cast["model"], cast["steps"][t]
     one = NewtonSettings(max_iterations=1)
     shoot = ShootingSolver(newton=one).solve(model, st["td"], st["v"], st["guess"])
-    band = BandedSolver(newton=one, reuse_factors=False).solve(model, st["td"], st["v"], st["guess"])
+    band = BandedSolver(newton=one, reuse_factors=False).solve(
+        model, st["td"], st["v"], st["guess"]
+    )
     assert shoot.iterations == band.iterations == 1
     step = np.abs(band.y - st["guess"]).max(axis=0)
     bound = 1e-9 * step + 8 * EPS * (np.abs(band.y) + one.floor_vector())

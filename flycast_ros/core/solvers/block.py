@@ -43,11 +43,10 @@ def _factorise(J, h, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - co
     nn = J.shape[0]
     for j in range(nn - 1):
         w = W[j]
-        w[:] = 0.0
-        if j == 0:
-            w[:_TIP, :_N] = C0
-        else:
-            w[:_TIP, :_N] = W[j - 1, _N:, _N:]
+        for i in range(_TIP):  # the rows carried in: on node j only
+            for k in range(_N):
+                w[i, k] = C0[i, k] if j == 0 else W[j - 1, _N + i, _N + k]
+                w[i, _N + k] = 0.0
         for i in range(_N):  # interval j: dR/dy_j = -I - h/2 J_j, dR/dy_j+1 = I - h/2 J_j+1
             for k in range(_N):
                 w[_TIP + i, k] = -0.5 * h * J[j, i, k]
@@ -103,7 +102,8 @@ def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cov
     carry = np.empty(_TIP)
     carry[:] = r0
     for j in range(nn - 1):
-        b[:_TIP] = carry
+        for i in range(_TIP):
+            b[i] = carry[i]
         for i in range(_N):
             b[_TIP + i] = y[j + 1, i] - y[j, i] - 0.5 * h * (F[j, i] + F[j + 1, i])
         w = W[j]
@@ -113,8 +113,10 @@ def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cov
                 b[k], b[p] = b[p], b[k]
             for i in range(k + 1, _TIP + _N):
                 b[i] -= w[i, k] * b[k]
-        top[j] = b[:_N]
-        carry[:] = b[_N:]
+        for i in range(_N):
+            top[j, i] = b[i]
+        for i in range(_TIP):
+            carry[i] = b[_N + i]
     last = np.empty(_N)
     last[:_TIP] = carry
     last[_TIP:] = rl
