@@ -47,9 +47,11 @@ CACHE = _common.ROOT / "out" / "accuracy_cost"
 
 REFERENCE_LADDER = (  # coarse to fine; the last is the reference
     {"solver.ds": 0.005, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
-     "schedule.dt": 1e-4},
+     "schedule.dt": 5e-5},
     {"solver.ds": 0.0025, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
      "schedule.dt": 5e-5},
+    {"solver.ds": 0.0025, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
+     "schedule.dt": 2.5e-5},
 )  # fmt: skip
 
 _ADAPTIVE = {"schedule.type": "adaptive"}

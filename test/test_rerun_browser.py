@@ -41,8 +41,11 @@ def test_tension_colour_mask_knows_the_scale():
 
 def test_benchmark_recording_draws_its_line_in_headless_chromium(tmp_path, capsys):
     npz, rrd = tmp_path / "benchmark.npz", tmp_path / "benchmark.rrd"
+    # Up to 0.55 s, in the stop (phase 2): the rod tip's deceleration compresses the line near
+    # it, the rest is in tension. (Later frames of this coarse ds depend on the step sequence
+    # the adaptive schedule happens to take: its time error is ~0.1 m after the stop.)
     argv = [str(ROOT / "msg_configs" / "benchmark.yaml"), "--set", "solver.ds=0.05",
-            "--out", str(npz), "--rrd", str(rrd), "--quiet"]  # fmt: skip
+            "--set", "duration=0.55", "--out", str(npz), "--rrd", str(rrd), "--quiet"]  # fmt: skip
     assert flycast_sim(argv) == 0
     work = tmp_path / "browser"
     work.mkdir()
@@ -60,8 +63,8 @@ def test_benchmark_recording_draws_its_line_in_headless_chromium(tmp_path, capsy
     y0, y1, x0, x1 = check.region
     mask = shot_mod.tension_scale_mask(rgb)
     assert mask[y0:y1, x0:x1].sum() > 0.9 * mask.sum()
-    # More than one colour of the scale: the benchmark ends with the rod-tip end compressed
-    # (blue) and the rest in tension (green..yellow).
+    # More than one colour of the scale: at 0.55 s the rod-tip end is compressed (blue, down
+    # to -0.05 N over a fifth of the line) and the rest in tension (green..yellow).
     region = rgb[y0:y1, x0:x1][mask[y0:y1, x0:x1]].astype(int)
     greenish = (region[:, 1] >= 215) & (region[:, 2] <= 40)
     blue = region[:, 2] >= 240

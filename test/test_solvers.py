@@ -58,9 +58,13 @@ def test_block_elimination_reports_a_singular_system():
 
 
 def _cast(method: str, reuse: bool, duration: float = 0.8):
+    """The benchmark's first 0.8 s (through the stop) at ds 0.02 m on the paper's schedule,
+    whose steps do not depend on the solution (an adaptive schedule's accept/reject decisions
+    can flip on a difference at the tolerance level, and then the steps differ)."""
     sc = load_scenario_dict(
-        {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse}, "duration": duration}
-    )
+        {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse},
+         "schedule": {"type": "paper"}, "duration": duration}
+    )  # fmt: skip
     return run_cast(build_simulator(sc), sc.rod_tip, duration, 0.01)
 
 
@@ -73,8 +77,7 @@ def _largest_differences(a, b) -> tuple[float, float]:
 
 
 def test_block_and_banded_give_the_same_cast():
-    """Full Newton in both (no reuse): the same iterates, so the same cast to round-off;
-    through the stop (0.8 s), adaptive steps, 251 nodes."""
+    """Full Newton in both (no reuse): the same iterates, so the same cast to round-off."""
     banded, blocks = _cast("banded", False), _cast("block", False)
     np.testing.assert_array_equal(banded.step_iterations, blocks.step_iterations)
     distance, tension = _largest_differences(banded, blocks)
@@ -84,9 +87,7 @@ def test_block_and_banded_give_the_same_cast():
 @pytest.mark.parametrize("method", ["block", "banded"])
 def test_factor_reuse_keeps_the_cast_and_factorises_less(method):
     full, chord = _cast(method, False), _cast(method, True)
-    # the same steps accepted (the adaptive schedule sees the predictor differences, which
-    # move by round-off and the chord's tolerance-level error)
-    np.testing.assert_allclose(full.step_t, chord.step_t, rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(full.step_t, chord.step_t)
     distance, tension = _largest_differences(full, chord)
     assert distance < 1e-5 and tension < 1e-5, (distance, tension)
     assert chord.step_factorizations.sum() < 0.5 * full.step_factorizations.sum()

@@ -12,7 +12,7 @@ from typing import Protocol
 
 import numpy as np
 
-from flycast_ros.core.model import F1, F2, KAPPA, THETA, V1, V2, LineModel, to_inertial, to_local
+from flycast_ros.core.model import F1, F2, KAPPA, THETA, V1, V2, LineModel, to_inertial
 from flycast_ros.core.rod_tip import RodTipMotion
 from flycast_ros.core.schedule import StepOutcome
 from flycast_ros.core.solvers.common import SolveResult
@@ -130,7 +130,9 @@ class Simulator:
         self.y[:, THETA] = theta
         self.y[:, KAPPA] = np.gradient(theta, self.model.grid.s)
         self.y[[0, -1], KAPPA] = 0.0
-        self._y_rate = np.zeros_like(self.y)  # (y - y_previous) / dt of the last step
+        # Divided differences of y over the last three levels (zero at rest), for the guess.
+        self._y_rate = np.zeros_like(self.y)  # (y_n - y_n-1) / dt_n
+        self._y_curvature = np.zeros_like(self.y)  # (rate_n - rate_n-1) / (dt_n + dt_n-1)
         self.tip_position = np.zeros(2)  # paper frame
         self._tip_velocity = np.zeros(2)  # paper frame, at self.time
         self.last_dt, self.last_iterations = 0.0, 0
@@ -188,12 +190,12 @@ class Simulator:
         td = self._step_scheme().derivatives(hist, dt)
         v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
         theta_pred, vel_pred = self._step_scheme().predict(hist, dt)
-        # Newton's first guess: kappa and the forces extrapolated linearly in time (they
-        # change by percents per step in the fine phase, which would cost an iteration),
-        # theta and the velocity from the scheme's Taylor predictor.
-        guess = self.y + dt * self._y_rate
+        # Newton's first guess: y extrapolated quadratically in time from the last three
+        # levels (an O(dt^3) guess saves iterations where the Taylor predictor's O(dt^2)
+        # velocity error or a stale kappa or force would cost one), theta from the scheme's
+        # Taylor predictor. The predictor alone is the error estimate of the schedule.
+        guess = self.y + dt * (self._y_rate + (dt + self.last_dt) * self._y_curvature)
         guess[:, THETA] = theta_pred
-        guess[:, [V1, V2]] = to_local(theta_pred, vel_pred)
         result = self.solver.solve(self.model, td, v_tip, guess)
         if not (result.converged and np.all(np.isfinite(result.y))):
             result.converged = False
@@ -209,7 +211,9 @@ class Simulator:
         self.history = self._step_scheme().advance(self.history, dt, y[:, THETA], velocity)
         self.tip_position = self.tip_position + 0.5 * dt * (self._tip_velocity + v_tip)
         self._tip_velocity = v_tip
-        self._y_rate = (y - self.y) / dt
+        rate = (y - self.y) / dt
+        self._y_curvature = (rate - self._y_rate) / (dt + self.last_dt)
+        self._y_rate = rate
         self.y = y
         self.time += dt
         self.last_dt, self.last_iterations = dt, iterations
