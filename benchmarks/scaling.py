@@ -1,4 +1,4 @@
-"""Cost of one Newton iteration and one step of the banded solver against the node count.
+"""Cost of one Newton iteration and one step of a solver against the node count.
 
     .venv/bin/python benchmarks/scaling.py [--nodes 200 400 ... 3000] [--at 0.705] [--repeat 20]
 
@@ -7,12 +7,17 @@ line's hardest phase), the next step's inputs (time rates, rod-tip velocity, pre
 guess, step size) are frozen, and that one step is solved ``--repeat`` times from the same
 inputs. Time per step is the best of the repeats; time per iteration is that divided by the
 step's Newton iterations. A power law t = a nn^b is fitted by least squares in log-log.
+The solver factorises at every iterate here (full Newton, ``reuse_factors`` off), so every
+iteration is a Jacobian, a factorisation and a solve; the last column is a chord iteration
+(residual and back substitution on kept factors, the cheap iterations of a cast), timed by
+solving the same step again with reuse on.
 Writes benchmarks/results/scaling.md.
 """
 
 from __future__ import annotations
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import time  # noqa: E402
 
 import _common  # noqa: F401  (one core, before numpy)
@@ -49,12 +54,15 @@ def main() -> None:
     )
     parser.add_argument("--at", type=float, default=0.705, help="time of the frozen step, s")
     parser.add_argument("--repeat", type=int, default=20)
-    parser.add_argument("--solver", default="banded", choices=("banded", "shooting"))
+    parser.add_argument("--solver", default="block", choices=("block", "banded", "shooting"))
     args = parser.parse_args()
     rows = []
     for nn in args.nodes:
         sim, td, v_tip, guess, dt = frozen_step(nn, args.at, args.solver)
-        solver, model = sim.solver, sim.model
+        model = sim.model
+        solver = sim.solver
+        if hasattr(solver, "reuse_factors"):
+            solver = dataclasses.replace(solver, reuse_factors=False)
         result = solver.solve(model, td, v_tip, guess)  # warm-up, and the iteration count
         walls, cpus = [], []
         for _ in range(args.repeat):
@@ -64,7 +72,16 @@ def main() -> None:
             cpus.append(time.process_time() - c0)
         its = result.iterations
         wall, cpu = min(walls), min(cpus)
-        rows.append((model.n_nodes, sim.time, dt, its, result.converged, wall, cpu))
+        chord = np.nan
+        if hasattr(solver, "reuse_factors"):  # factors of this step's last iterate are kept
+            reuse = dataclasses.replace(solver, reuse_factors=True)
+            times = []
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                res = reuse.solve(model, td, v_tip, guess)
+                times.append((time.perf_counter() - t0) / res.iterations)
+            chord = min(times)
+        rows.append((model.n_nodes, sim.time, dt, its, result.converged, wall, cpu, chord))
         print(
             f"nn={model.n_nodes}: t={sim.time:.4f} s dt={dt:.2e} s, {its} iterations, "
             f"{1e3 * wall:.3f} ms/step, {1e3 * wall / its:.3f} ms/iteration (wall, best of "
@@ -87,13 +104,14 @@ def main() -> None:
         "best time of the repeats).",
         "",
         "| nodes | t (s) | dt (s) | iterations | ms / step (wall) | ms / iteration (wall) | "
-        "ms / iteration (cpu) | us / iteration / node |",
-        "|---|---|---|---|---|---|---|---|",
+        "ms / iteration (cpu) | us / iteration / node | ms / chord iteration (wall) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for (n_, t, dt, its, conv, wall, cpu), pi in zip(rows, per_it, strict=True):
+    for (n_, t, dt, its, conv, wall, cpu, chord), pi in zip(rows, per_it, strict=True):
         lines.append(
             f"| {n_} | {t:.4f} | {dt:.2e} | {its}{'' if conv else ' (not converged)'} | "
-            f"{1e3 * wall:.3f} | {1e3 * pi:.3f} | {1e3 * cpu / its:.3f} | {1e6 * pi / n_:.3f} |"
+            f"{1e3 * wall:.3f} | {1e3 * pi:.3f} | {1e3 * cpu / its:.3f} | {1e6 * pi / n_:.3f} | "
+            f"{1e3 * chord:.3f} |"
         )
     lines += [
         "",
@@ -109,7 +127,7 @@ def main() -> None:
         )
     table = "\n".join(lines) + "\n"
     print(table)
-    _common.write("scaling.md", "Banded solver: cost against node count", table)
+    _common.write("scaling.md", f"{args.solver} solver: cost against node count", table)
 
 
 if __name__ == "__main__":

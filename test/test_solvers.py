@@ -130,4 +130,4 @@ def test_bdf2_rates_are_exact_for_quadratics_on_variable_steps():
                                        rtol=1e-9, atol=1e-9)  # fmt: skip
         if k >= 3:  # theta_tt differentiates the stored theta_t, exact from the second step on
             np.testing.assert_allclose(td.c**2 * theta + td.alpha_const, [2.0], rtol=1e-6)
-        hist = scheme.advance(hist, dt, theta, velocity)
+        hist = hist.level_after(dt, td, theta, velocity)

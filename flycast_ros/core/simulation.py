@@ -79,6 +79,19 @@ class StepReport:
 
 
 @dataclass(frozen=True)
+class _Attempt:
+    """One solve of a step: its result, rod-tip velocity [2] and time rates, and if it
+    converged the inertial velocity [nn, 2] and the predictor differences (rad, m/s)."""
+
+    result: SolveResult
+    tip_velocity: np.ndarray
+    td: TimeDerivatives
+    velocity: np.ndarray | None
+    theta_error: float
+    velocity_error: float
+
+
+@dataclass(frozen=True)
 class LineSnapshot:
     """The line at one time, REP-103 (x forward, z up, origin at the rod tip's start), SI units.
 
@@ -161,14 +174,16 @@ class Simulator:
         if dt <= 0.0:
             raise ValueError(f"no time left to step: t={self.time}, t_max={t_max}")
         for retries in range(self.max_retries + 1):
-            result, v_tip, theta_err, vel_err = self._attempt(rod_tip, dt)
-            if result.converged:
-                outcome = StepOutcome(dt, result.iterations, theta_err, vel_err)
+            attempt = self._attempt(rod_tip, dt)
+            result = attempt.result
+            if attempt.velocity is not None:
+                outcome = StepOutcome(dt, result.iterations, attempt.theta_error,
+                                      attempt.velocity_error)  # fmt: skip
                 if self.schedule.accept(outcome):
-                    self._commit(result.y, dt, v_tip, result.iterations)
+                    self._commit(attempt, dt)
                     return StepReport(
-                        self.time, dt, result.iterations, retries, theta_err, vel_err,
-                        result.factorizations,
+                        self.time, dt, result.iterations, retries, attempt.theta_error,
+                        attempt.velocity_error, result.factorizations,
                     )  # fmt: skip
                 dt = min(dt, self.schedule.propose(self.time, rod_tip))
             else:
@@ -185,7 +200,7 @@ class Simulator:
             reports.append(self.step(rod_tip, t_end))
         return reports
 
-    def _attempt(self, rod_tip: RodTipMotion, dt: float):
+    def _attempt(self, rod_tip: RodTipMotion, dt: float) -> _Attempt:
         hist = self.history
         td = self._step_scheme().derivatives(hist, dt)
         v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
@@ -199,16 +214,16 @@ class Simulator:
         result = self.solver.solve(self.model, td, v_tip, guess)
         if not (result.converged and np.all(np.isfinite(result.y))):
             result.converged = False
-            return result, v_tip, np.inf, np.inf
+            return _Attempt(result, v_tip, td, None, np.inf, np.inf)
         y = result.y
         vel = to_inertial(y[:, THETA], y[:, [V1, V2]])
         theta_err = float(np.max(np.abs(y[:, THETA] - theta_pred)))
         vel_err = float(np.max(np.linalg.norm(vel - vel_pred, axis=1)))
-        return result, v_tip, theta_err, vel_err
+        return _Attempt(result, v_tip, td, vel, theta_err, vel_err)
 
-    def _commit(self, y: np.ndarray, dt: float, v_tip: np.ndarray, iterations: int) -> None:
-        velocity = to_inertial(y[:, THETA], y[:, [V1, V2]])
-        self.history = self._step_scheme().advance(self.history, dt, y[:, THETA], velocity)
+    def _commit(self, attempt: _Attempt, dt: float) -> None:
+        y, v_tip = attempt.result.y, attempt.tip_velocity
+        self.history = self.history.level_after(dt, attempt.td, y[:, THETA], attempt.velocity)
         self.tip_position = self.tip_position + 0.5 * dt * (self._tip_velocity + v_tip)
         self._tip_velocity = v_tip
         rate = (y - self.y) / dt
@@ -216,7 +231,7 @@ class Simulator:
         self._y_rate = rate
         self.y = y
         self.time += dt
-        self.last_dt, self.last_iterations = dt, iterations
+        self.last_dt, self.last_iterations = dt, attempt.result.iterations
 
     def positions(self) -> np.ndarray:
         """Node positions [nn, 2] in the paper frame: X_{j+1} = X_j + ds a1(mean theta)."""

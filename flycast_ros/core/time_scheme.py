@@ -100,13 +100,10 @@ class History:
 
 
 class TimeScheme(Protocol):
-    """What the simulator needs of a time discretisation."""
+    """What the simulator needs of a time discretisation (the next level is then
+    :meth:`History.level_after` with the step's rates)."""
 
     def derivatives(self, history: History, dt: float) -> TimeDerivatives: ...
-
-    def advance(
-        self, history: History, dt: float, theta: np.ndarray, velocity: np.ndarray
-    ) -> History: ...
 
     def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]: ...
 
@@ -130,12 +127,6 @@ class GeneralizedTrapezoid:
         alpha_const -= beta * history.theta_tt
         accel_const = -c * history.velocity - beta * history.acceleration
         return TimeDerivatives(c, omega_const, alpha_const, accel_const)
-
-    def advance(
-        self, history: History, dt: float, theta: np.ndarray, velocity: np.ndarray
-    ) -> History:
-        """History at the new level: converged ``theta`` [nn], inertial ``velocity`` [nn, 2]."""
-        return history.level_after(dt, self.derivatives(history, dt), theta, velocity)
 
     def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Taylor predictor (:meth:`History.predict`)."""
@@ -165,12 +156,6 @@ class BDF2:
         alpha_const = c * omega_const + a2 * prev.theta_t - a1 * history.theta_t
         accel_const = a2 * prev.velocity - a1 * history.velocity
         return TimeDerivatives(c, omega_const, alpha_const, accel_const)
-
-    def advance(
-        self, history: History, dt: float, theta: np.ndarray, velocity: np.ndarray
-    ) -> History:
-        """History at the new level: converged ``theta`` [nn], inertial ``velocity`` [nn, 2]."""
-        return history.level_after(dt, self.derivatives(history, dt), theta, velocity)
 
     def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Taylor predictor (:meth:`History.predict`)."""
