@@ -43,6 +43,7 @@ FIG7_TIMES = (0.65, 0.69, 0.74, 0.80, 0.86, 0.94, 1.03, 1.13)
 DURATION = 1.13
 POSITION_TARGET = 0.02  # m
 TENSION_TARGET = 0.05  # of the reference's peak rod-tip tension
+CONVERGED_UNTIL = 0.95  # s: the reference ladder agrees to < 1 mm and 0.01 % up to here
 CACHE = _common.ROOT / "out" / "accuracy_cost"
 
 REFERENCE_LADDER = (  # coarse to fine; the last is the reference
@@ -55,21 +56,21 @@ REFERENCE_LADDER = (  # coarse to fine; the last is the reference
 )  # fmt: skip
 
 _ADAPTIVE = {"schedule.type": "adaptive"}
-CANDIDATES = [
-    {"solver.ds": ds, "solver.time_scheme": scheme, **_ADAPTIVE, "schedule.dt_fine": dt_fine}
-    for ds in (0.04, 0.02, 0.01, 0.005)
-    for scheme in ("newmark", "bdf2")
-    for dt_fine in (2e-4, 5e-5)
-] + [
-    {"solver.ds": ds, "solver.time_scheme": "bdf2", "schedule.type": "fixed", "schedule.dt": dt}
-    for ds in (0.01, 0.005)
-    for dt in (2e-4, 1e-4)
-]
-QUICK = [
-    {"solver.ds": 0.02, "solver.time_scheme": "bdf2", **_ADAPTIVE},
-    {"solver.ds": 0.01, "solver.time_scheme": "newmark", **_ADAPTIVE},
-]
-SOLVER_CHECK = {"solver.ds": 0.02, "solver.time_scheme": "bdf2", **_ADAPTIVE}  # all three solvers
+_BDF2 = {"solver.time_scheme": "bdf2"}
+_NEWMARK = {"solver.time_scheme": "newmark"}
+_TIGHT = {"schedule.theta_tolerance": 0.002, "schedule.velocity_tolerance": 0.05}
+CANDIDATES = (
+    [{"solver.ds": ds, **_NEWMARK, "schedule.type": "fixed", "schedule.dt": 0.005}
+     for ds in (0.1, 0.05)]  # the live node's class (msg_configs/node.yaml: ds 0.05)
+    + [{"solver.ds": ds, **_NEWMARK, **_ADAPTIVE} for ds in (0.02, 0.01)]  # benchmark.yaml
+    + [{"solver.ds": ds, **_BDF2, **_ADAPTIVE} for ds in (0.01, 0.005, 0.0033)]
+    + [{"solver.ds": ds, **_BDF2, **_ADAPTIVE, **_TIGHT} for ds in (0.005, 0.0033)]
+    + [{"solver.ds": ds, **_BDF2, "schedule.type": "fixed", "schedule.dt": 2e-4}
+       for ds in (0.01, 0.005, 0.0033)]
+    + [{"solver.ds": 0.0033, **_BDF2, "schedule.type": "fixed", "schedule.dt": 1e-4}]
+)  # fmt: skip
+QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}, {"solver.ds": 0.01, **_NEWMARK, **_ADAPTIVE}]
+SOLVER_CHECK = {"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}  # also with banded and shooting
 
 
 def tag(settings: dict) -> str:
@@ -96,15 +97,17 @@ def run(settings: dict, fresh: bool = False) -> dict | None:
     return data
 
 
-def position_error(run_: dict, ref: dict) -> float:
-    """Largest distance (m) between the lines at the Figure 7 times, matched by arc length."""
-    worst = 0.0
-    for t in FIG7_TIMES:
-        i, k = int(np.argmin(np.abs(run_["t"] - t))), int(np.argmin(np.abs(ref["t"] - t)))
-        x = np.interp(ref["s"], run_["s"], run_["x"][i])
-        z = np.interp(ref["s"], run_["s"], run_["z"][i])
-        worst = max(worst, float(np.max(np.hypot(x - ref["x"][k], z - ref["z"][k]))))
-    return worst
+def shape_distance(run_: dict, ref: dict, t: float) -> float:
+    """Largest distance (m) between the lines at time ``t``, matched by arc length."""
+    i, k = int(np.argmin(np.abs(run_["t"] - t))), int(np.argmin(np.abs(ref["t"] - t)))
+    x = np.interp(ref["s"], run_["s"], run_["x"][i])
+    z = np.interp(ref["s"], run_["s"], run_["z"][i])
+    return float(np.max(np.hypot(x - ref["x"][k], z - ref["z"][k])))
+
+
+def position_error(run_: dict, ref: dict, t_end: float = DURATION) -> float:
+    """Largest :func:`shape_distance` (m) over the Figure 7 times up to ``t_end``."""
+    return max(shape_distance(run_, ref, t) for t in FIG7_TIMES if t <= t_end + 1e-9)
 
 
 def tip_tension(run_: dict, grid: np.ndarray) -> np.ndarray:
@@ -114,9 +117,10 @@ def tip_tension(run_: dict, grid: np.ndarray) -> np.ndarray:
     return np.interp(grid, t, tension)
 
 
-def tension_error(run_: dict, ref: dict) -> float:
-    """RMS rod-tip tension difference over the cast, relative to the reference's peak."""
-    grid = np.linspace(0.0, DURATION, int(round(DURATION / 1e-3)) + 1)
+def tension_error(run_: dict, ref: dict, t_end: float = DURATION) -> float:
+    """RMS rod-tip tension difference over 0..``t_end``, relative to the reference's peak
+    over the same span."""
+    grid = np.linspace(0.0, t_end, int(round(t_end / 1e-3)) + 1)
     t_ref = tip_tension(ref, grid)
     rms = np.sqrt(np.mean((tip_tension(run_, grid) - t_ref) ** 2))
     return float(rms / np.max(np.abs(t_ref)))
@@ -128,10 +132,37 @@ def describe(settings: dict) -> str:
     if settings.get("schedule.type") == "fixed":
         parts.append(f"fixed dt {settings['schedule.dt']}")
     else:
-        parts.append(f"{settings.get('schedule.type', 'adaptive')} dt_fine "
-                     f"{settings.get('schedule.dt_fine', 2e-4)}")  # fmt: skip
+        parts.append(f"adaptive (tolerances {settings.get('schedule.theta_tolerance', 0.02)} rad, "
+                     f"{settings.get('schedule.velocity_tolerance', 0.5)} m/s)")  # fmt: skip
     parts.append(settings.get("solver.method", "block"))
     return ", ".join(parts)
+
+
+def _errors(data: dict, ref: dict) -> tuple[float, float, float, float]:
+    """(position, tension) errors over the converged span, then over the whole cast."""
+    return (position_error(data, ref, CONVERGED_UNTIL), tension_error(data, ref, CONVERGED_UNTIL),
+            position_error(data, ref), tension_error(data, ref))  # fmt: skip
+
+
+def _reference_section(ladder: list[dict], banded_ref: dict) -> list[str]:
+    ref = ladder[-1]
+    lines = ["## Reference", "",
+             f"Reference: {describe(REFERENCE_LADDER[-1])} ({int(ref['nodes'])} nodes, "
+             f"{ref['step_t'].size} steps, {float(ref['wall_time']):.0f} s wall). The same "
+             "settings with the banded solver differ from it by "
+             f"{position_error(banded_ref, ref):.1e} m and "
+             f"{100 * tension_error(banded_ref, ref):.1e} % (both solve the same equations).",
+             "", "Distance (m) of the coarser rungs from the reference, at the Figure 7 times, and "
+             "RMS rod-tip tension difference (% of the reference's peak) over 0-0.95 s and "
+             "0-1.13 s:", "",
+             "| rung | " + " | ".join(f"{t:.2f} s" for t in FIG7_TIMES) + " | tension 0-0.95 s "
+             "| tension 0-1.13 s |", "|---" * (len(FIG7_TIMES) + 3) + "|"]  # fmt: skip
+    for data, settings in zip(ladder[:-1], REFERENCE_LADDER[:-1], strict=True):
+        dist = " | ".join(f"{shape_distance(data, ref, t):.4f}" for t in FIG7_TIMES)
+        lines.append(f"| {describe(settings)} | {dist} | "
+                     f"{100 * tension_error(data, ref, CONVERGED_UNTIL):.2f} | "
+                     f"{100 * tension_error(data, ref):.2f} |")  # fmt: skip
+    return lines
 
 
 def main() -> None:
@@ -141,51 +172,45 @@ def main() -> None:
     parser.add_argument("--out", default="accuracy_cost.md")
     args = parser.parse_args()
     run({"solver.ds": 0.5, "duration": 0.01}, fresh=True)  # compile the kernels first
-
     ladder = [run(s) for s in REFERENCE_LADDER]
     ref = ladder[-1]
-    banded_ref = run({**REFERENCE_LADDER[-1], "solver.method": "banded"})
-    lines = [f"{_common.machine()}.", "", "## Reference", ""]
-    lines.append(f"Reference: {describe(REFERENCE_LADDER[-1])} ({int(ref['nodes'])} nodes, "
-                 f"{ref['step_t'].size} steps, {float(ref['wall_time']):.0f} s wall).")  # fmt: skip
-    lines.append(f"Banded solver at the same settings: position difference "
-                 f"{position_error(banded_ref, ref):.2e} m, tension difference "
-                 f"{100 * tension_error(banded_ref, ref):.2e} %.")  # fmt: skip
-    for coarse, s in zip(ladder[:-1], REFERENCE_LADDER[:-1], strict=True):
-        lines.append(
-            f"Next rung, {describe(s)}: position {position_error(coarse, ref):.4f} m, tension "
-            f"{100 * tension_error(coarse, ref):.2f} % from the reference (second order: the "
-            "reference's own error is about a third of this)."
-        )
-
+    lines = [f"{_common.machine()}.", ""]
+    lines += _reference_section(ladder, run({**REFERENCE_LADDER[-1], "solver.method": "banded"}))
     candidates = QUICK if args.quick else CANDIDATES
     candidates = candidates + [{**SOLVER_CHECK, "solver.method": m} for m in ("banded", "shooting")]
     rows = []
     for settings in candidates:
         data = run(settings, fresh=args.fresh)
         if data is None:
-            rows.append((np.inf, describe(settings), "-", "-", "failed", "-", "-", "-", False))
+            rows.append((np.inf, describe(settings), "-", "-", "failed", "-", "-", "-", "-", "-",
+                         False))  # fmt: skip
             continue
         wall = float(data["wall_time"])
-        pos, ten = position_error(data, ref), tension_error(data, ref)
+        pos, ten, pos_all, ten_all = _errors(data, ref)
         ok = pos <= POSITION_TARGET and ten <= TENSION_TARGET
         rows.append((wall, describe(settings), int(data["nodes"]), data["step_t"].size,
                      f"{wall:.2f}", f"{DURATION / wall:.2f}", f"{100 * pos:.2f}",
-                     f"{100 * ten:.2f}", ok))  # fmt: skip
+                     f"{100 * ten:.2f}", f"{100 * pos_all:.1f}", f"{100 * ten_all:.1f}",
+                     ok))  # fmt: skip
     rows.sort(key=lambda r: r[0])
     lines += ["", "## Candidates (cheapest first)", "",
-              "| settings | nodes | steps | wall (s) | real-time factor | position error (cm) "
-              "| tension error (% of peak) | meets 2 cm and 5 % |",
-              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+              "Errors over the span where the reference is converged (0.65-0.94 s for the line, "
+              "0-0.95 s for the tension), then over the whole cast as issue 5 defines them (the "
+              "reference itself is uncertain by several cm and its tension spikes by ~1 N after "
+              "0.95 s: see above).", "",
+              "| settings | nodes | steps | wall (s) | real-time factor | position error "
+              "0.65-0.94 s (cm) | tension error 0-0.95 s (% of peak) | position error "
+              "0.65-1.13 s (cm) | tension error 0-1.13 s (%) | meets 2 cm and 5 % (to 0.95 s) |",
+              "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     lines += [f"| {' | '.join(map(str, r[1:-1]))} | {'yes' if r[-1] else 'no'} |" for r in rows]
     met = [r for r in rows if r[-1]]
     lines.append("")
     if met:
         best = met[0]
-        lines.append(f"Cheapest setting meeting the accuracy target: {best[1]}, real-time factor "
-                     f"{best[5]} (target >= 3).")  # fmt: skip
+        lines.append(f"Cheapest setting meeting 2 cm and 5 % up to 0.95 s: {best[1]}, real-time "
+                     f"factor {best[5]} (target >= 3).")  # fmt: skip
     else:
-        lines.append("No candidate meets the accuracy target.")
+        lines.append("No candidate meets 2 cm and 5 % up to 0.95 s.")
     text = "\n".join(lines) + "\n"
     print(text)
     _common.write(args.out, "Accuracy against cost (issue 5, target 1)", text)

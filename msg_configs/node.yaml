@@ -12,11 +12,14 @@ flycast_node:
     # (on the command line: -p scenario.solver.ds:=0.02). Changing one at run time
     # rebuilds the line (it is laid out again).
     # The default here is coarse so that the node keeps up in real time on a small machine
-    # (2 cores: the benchmark cast at about 1.6 times real time in the solver alone): 51
-    # nodes on the 5 m line, fixed 5 ms steps. Finer settings are more accurate and slower;
-    # when the solver cannot keep pace the node skips input (see max_lag below).
+    # (2 cores): 101 nodes on the 5 m line (ds 0.05 m), fixed 5 ms steps, the paper's scheme
+    # (from the scenario), the solver alone at several times real time. It is a preview:
+    # before the stop the line is within a few cm of the converged cast, but after it the
+    # loop is 1.6 m off at 0.94 s (benchmarks/results/accuracy_cost.md; converged answers
+    # need ds <= 3.3 mm and 0.2 ms steps, about 0.1x real time: flycast_sim's defaults).
+    # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
-      solver: {ds: 0.1}
+      solver: {ds: 0.05}
       schedule: {type: fixed, dt: 0.005}
     # Input: geometry_msgs/TwistStamped; the cast plane is the x-z plane of its frame.
     twist_topic: rod_tip/twist

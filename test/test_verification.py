@@ -15,7 +15,7 @@ from flycast_ros.core.line import Fly, diameter_from_front
 from flycast_ros.core.time_scheme import GeneralizedTrapezoid
 
 UNIFORM = {"preset": None, "sections": [[5.0, 1.0e-3, 1.0e-3]], "length": 5.0}
-TIGHT = {"tolerance": 1e-10}
+TIGHT = {"tolerance": 1e-10, "time_scheme": "newmark"}  # the paper's scheme unless "bdf2"
 
 
 def _scenario(**sections):

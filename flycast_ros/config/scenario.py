@@ -68,8 +68,10 @@ DEFAULTS: dict[str, Any] = {
     },
     "solver": {
         "method": "block",  # block (compiled) | banded (LAPACK) | shooting (the paper's)
-        "ds": 0.01,  # m
-        "time_scheme": "newmark",  # newmark (the paper's, with gamma) | bdf2 (2nd order)
+        # ds, time_scheme and schedule: the cheapest settings found within 2 cm and 5 % of the
+        # converged benchmark cast (benchmarks/results/accuracy_cost.md)
+        "ds": 0.0033,  # m
+        "time_scheme": "bdf2",  # bdf2 (2nd order) | newmark (the paper's, with gamma)
         "gamma": 0.6,  # newmark only
         "tolerance": 1e-4,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
@@ -78,8 +80,8 @@ DEFAULTS: dict[str, Any] = {
         "suppression_spacing": 0.05,  # m, shooting only
     },
     "schedule": {
-        "type": "adaptive",  # fixed | paper | adaptive
-        "dt": 0.001,  # s, fixed
+        "type": "fixed",  # fixed | paper | adaptive
+        "dt": 0.0002,  # s, fixed
         "dt_coarse": 0.0075,  # s
         "dt_fine": 0.0002,  # s
         "a": 20.0,  # 1/s, paper
