@@ -23,7 +23,7 @@ line has no internal damping (BA 0; ``--ba`` changes it), as flycast_ros has nei
 with dt = 5e-5 s at 100 segments, scaled with the segment length. MoorDyn's frame (z up,
 line along -X at Z = -50 m) becomes REP-103 by z -> z + 50.
 
-flycast_ros runs the scenario's defaults (banded solver, its adaptive schedule) at each ds.
+flycast_ros runs the scenario's defaults (block solver, BDF2, fixed 0.2 ms steps) at each ds.
 Reported: wall and CPU time (both codes single-threaded; OMP/OPENBLAS threads set to 1
 before numpy is imported), real-time factor 1.2 s / wall, the fly at 0.5 s and 0.8 s, the
 rod-tip tension at 0.25 s (MoorDyn: GetLineNodeTen of the tip node), the largest distance
@@ -257,14 +257,16 @@ def run_flycast(ds: float) -> Run:
         assert abs(res.t[i] - tr) < 1e-9
         lines[tr] = np.column_stack((res.x[i], res.z[i]))
     i = int(np.argmin(np.abs(res.t - T_TENSION)))
-    sched = scenario.values["schedule"]
-    dt = (
-        f"adaptive {sched['dt_fine'] * 1e3:g}-{sched['dt_coarse'] * 1e3:g} ms "
-        f"({res.step_t.size} steps)"
-    )
+    sched, solver = scenario.values["schedule"], scenario.values["solver"]
+    steps = (
+        f"fixed {sched['dt'] * 1e3:g} ms" if sched["type"] == "fixed"
+        else f"{sched['type']} {sched['dt_fine'] * 1e3:g}-{sched['dt_coarse'] * 1e3:g} ms"
+    )  # fmt: skip
+    dt = f"{steps}, {solver['time_scheme']} ({res.step_t.size} steps)"
     window = (res.step_t >= T_TENSION - 0.01 - 1e-12) & (res.step_t <= T_TENSION + 0.01 + 1e-12)
     j = int(np.argmax(res.step_tip_tension))
-    return Run("flycast_ros (banded)", f"ds {ds:g} m, {res.s.size} nodes", dt, res.wall_time,
+    return Run(f"flycast_ros ({solver['method']})", f"ds {ds:g} m, {res.s.size} nodes", dt,
+               res.wall_time,
                cpu, res.s, lines, float(res.tension[i, 0]),
                peak_tension=float(res.step_tip_tension[j]), t_peak=float(res.step_t[j]),
                tension_window=float(res.step_tip_tension[window].mean()))  # fmt: skip
