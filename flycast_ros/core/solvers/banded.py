@@ -28,7 +28,6 @@ Jacobian.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,7 +44,7 @@ from flycast_ros.core.model import (
     V2,
     LineModel,
 )
-from flycast_ros.core.solvers.common import NewtonSettings, SolveResult, newton_iterate
+from flycast_ros.core.solvers.common import ReusingNewtonSolver
 from flycast_ros.core.time_scheme import TimeDerivatives
 
 # Position of unknown p within its node's six columns, and of interval equation k within
@@ -71,7 +70,6 @@ def _bandwidths() -> tuple[int, int]:
 KL, KU = _bandwidths()
 _LDAB = 2 * KL + KU + 1  # band storage rows gbtrf needs (kl extra for the LU's fill-in)
 _GBTRF, _GBTRS = get_lapack_funcs(("gbtrf", "gbtrs"), (np.zeros((1, 1)),))
-_LOCAL = threading.local()
 
 
 def _flat(r, c):
@@ -121,18 +119,6 @@ class _Workspace:
         self.factors_of: LineModel | None = None
 
 
-def _workspace(nn: int) -> _Workspace:
-    cache = getattr(_LOCAL, "cache", None)
-    if cache is None:
-        cache = _LOCAL.cache = {}
-    ws = cache.get(nn)
-    if ws is None:
-        if len(cache) >= 8:
-            cache.clear()
-        ws = cache[nn] = _Workspace(nn)
-    return ws
-
-
 def assemble(
     ws: _Workspace,
     model: LineModel,
@@ -179,35 +165,19 @@ def assemble(
 
 
 @dataclass(frozen=True)
-class BandedSolver:
-    """Newton's method on the discretised problem, banded LU, factorisations reused.
-
-    ``max_theta_step`` (rad) scales down any Newton update that turns a node by more,
-    which keeps the first iterations of a violent step from jumping to a far branch.
-    ``reuse_factors`` False evaluates and factorises the Jacobian at every iterate (full
-    Newton; the same solution to the tolerance, at about twice the cost).
-    """
-
-    newton: NewtonSettings = NewtonSettings()
-    max_theta_step: float = 0.5
-    reuse_factors: bool = True
+class BandedSolver(ReusingNewtonSolver):
+    """Newton's method on the discretised problem, LAPACK's banded LU, factorisations reused."""
 
     name = "banded"
 
-    def solve(
-        self,
-        model: LineModel,
-        td: TimeDerivatives,
-        tip_velocity: np.ndarray,
-        y_guess: np.ndarray,
-    ) -> SolveResult:
-        """Solve the step's two-point problem from ``y_guess`` [nn, 6].
+    def workspace_type(self) -> type[_Workspace]:
+        """Buffers of :func:`assemble` and the band."""
+        return _Workspace
 
-        ``tip_velocity`` [2]: the rod tip's inertial velocity (paper frame), m/s.
-        """
-        y = np.array(y_guess, dtype=float)
-        nn = y.shape[0]
-        ws = _workspace(nn)
+    def linear_algebra(self, ws: _Workspace, model: LineModel, td: TimeDerivatives,
+                       tip_velocity: np.ndarray):  # fmt: skip
+        """Factorise with ``gbtrf`` on the assembled band, update with ``gbtrs``."""
+        nn = ws.nn
 
         def factorise(y: np.ndarray) -> bool:
             ws.factors_of = None
@@ -222,10 +192,4 @@ class BandedSolver:
             dz, _ = _GBTRS(ws.ab, KL, KU, ws.rhs, ws.ipiv, overwrite_b=1)
             return np.take(dz.reshape(nn, N_UNKNOWNS), _COLUMN, axis=1)  # dy[j, p] = dz[6j + col p]
 
-        reuse = self.reuse_factors and ws.factors_of is model
-        result = newton_iterate(
-            y, factorise, update, self.newton, self.max_theta_step, self.reuse_factors, reuse
-        )
-        if not result.converged:
-            ws.factors_of = None
-        return result
+        return factorise, update

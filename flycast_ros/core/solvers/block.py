@@ -19,17 +19,15 @@ reused as :func:`~flycast_ros.core.solvers.common.newton_iterate` decides.
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from flycast_ros.core.model import N_UNKNOWNS, LineModel
-from flycast_ros.core.solvers.common import NewtonSettings, SolveResult, newton_iterate
+from flycast_ros.core.solvers.common import ReusingNewtonSolver
 from flycast_ros.core.time_scheme import TimeDerivatives
 
-_LOCAL = threading.local()
 _N = N_UNKNOWNS
 _TIP = 3  # rod-tip conditions, and rows carried from block to block
 
@@ -157,44 +155,19 @@ class _Workspace:
         self.factors_of: LineModel | None = None  # the model whose Jacobian W holds
 
 
-def _workspace(nn: int) -> _Workspace:
-    cache = getattr(_LOCAL, "cache", None)
-    if cache is None:
-        cache = _LOCAL.cache = {}
-    ws = cache.get(nn)
-    if ws is None:
-        if len(cache) >= 8:
-            cache.clear()
-        ws = cache[nn] = _Workspace(nn)
-    return ws
-
-
 @dataclass(frozen=True)
-class BlockSolver:
-    """Newton's method on the discretised problem, block elimination, factorisations reused.
-
-    Parameters as :class:`~flycast_ros.core.solvers.banded.BandedSolver`'s.
-    """
-
-    newton: NewtonSettings = NewtonSettings()
-    max_theta_step: float = 0.5
-    reuse_factors: bool = True
+class BlockSolver(ReusingNewtonSolver):
+    """Newton's method on the discretised problem, block elimination, factorisations reused."""
 
     name = "block"
 
-    def solve(
-        self,
-        model: LineModel,
-        td: TimeDerivatives,
-        tip_velocity: np.ndarray,
-        y_guess: np.ndarray,
-    ) -> SolveResult:
-        """Solve the step's two-point problem from ``y_guess`` [nn, 6].
+    def workspace_type(self) -> type[_Workspace]:
+        """Buffers of :func:`_factorise` and :func:`_solve`."""
+        return _Workspace
 
-        ``tip_velocity`` [2]: the rod tip's inertial velocity (paper frame), m/s.
-        """
-        y = np.array(y_guess, dtype=float)
-        ws = _workspace(y.shape[0])
+    def linear_algebra(self, ws: _Workspace, model: LineModel, td: TimeDerivatives,
+                       tip_velocity: np.ndarray):  # fmt: skip
+        """Factorise with :func:`_factorise`, update with :func:`_solve`."""
         h = model.grid.ds
 
         def factorise(y: np.ndarray) -> bool:
@@ -215,10 +188,4 @@ class BlockSolver:
             _solve(y, ws.F, h, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
             return ws.z
 
-        reuse = self.reuse_factors and ws.factors_of is model
-        result = newton_iterate(
-            y, factorise, update, self.newton, self.max_theta_step, self.reuse_factors, reuse
-        )
-        if not result.converged:
-            ws.factors_of = None
-        return result
+        return factorise, update

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import threading
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numba
 import numpy as np
 
 from flycast_ros.core.model import THETA, LineModel
 from flycast_ros.core.time_scheme import TimeDerivatives
+
+_LOCAL = threading.local()
 
 # Magnitudes below which a component counts as zero in the relative change (66):
 # v (m/s), theta (rad), kappa (1/m), f (N). Components pass through zero, so the
@@ -156,3 +161,65 @@ def newton_iterate(
             current = False  # a new Jacobian at the next iterate
     return SolveResult(y, False, settings.max_iterations, change, {"reason": "budget"},
                        factorizations)  # fmt: skip
+
+
+def cached_workspace(kind: Callable[[int], Any], nn: int) -> Any:
+    """The buffers ``kind(nn)`` of one solver and node count, kept per thread (at most eight
+    sets: a live node rebuilt with other settings does not pile them up)."""
+    cache = getattr(_LOCAL, "cache", None)
+    if cache is None:
+        cache = _LOCAL.cache = {}
+    ws = cache.get((kind, nn))
+    if ws is None:
+        if len(cache) >= 8:
+            cache.clear()
+        ws = cache[kind, nn] = kind(nn)
+    return ws
+
+
+@dataclass(frozen=True)
+class ReusingNewtonSolver(ABC):
+    """A Newton solver on the whole line that keeps its factorisation for later iterations
+    and steps (:func:`newton_iterate`); subclasses give the linear algebra.
+
+    ``max_theta_step`` (rad) scales down any Newton update that turns a node by more, which
+    keeps the first iterations of a violent step from jumping to a far branch;
+    ``reuse_factors`` False evaluates and factorises the Jacobian at every iterate (full
+    Newton; the same solution to the tolerance, at about twice the cost).
+    """
+
+    newton: NewtonSettings = NewtonSettings()
+    max_theta_step: float = 0.5
+    reuse_factors: bool = True
+
+    def solve(
+        self,
+        model: LineModel,
+        td: TimeDerivatives,
+        tip_velocity: np.ndarray,
+        y_guess: np.ndarray,
+    ) -> SolveResult:
+        """Solve the step's two-point problem from ``y_guess`` [nn, 6].
+
+        ``tip_velocity`` [2]: the rod tip's inertial velocity (paper frame), m/s.
+        """
+        y = np.array(y_guess, dtype=float)
+        ws = cached_workspace(self.workspace_type(), y.shape[0])
+        factorise, update = self.linear_algebra(ws, model, td, tip_velocity)
+        reuse = self.reuse_factors and ws.factors_of is model
+        result = newton_iterate(
+            y, factorise, update, self.newton, self.max_theta_step, self.reuse_factors, reuse
+        )
+        if not result.converged:
+            ws.factors_of = None  # whatever the factors hold, do not start from them
+        return result
+
+    @abstractmethod
+    def workspace_type(self) -> Callable[[int], Any]:
+        """The buffers' class, built from the node count; it has ``factors_of``, the model
+        whose Jacobian the kept factors are of (None: none)."""
+
+    @abstractmethod
+    def linear_algebra(self, ws: Any, model: LineModel, td: TimeDerivatives,
+                       tip_velocity: np.ndarray) -> tuple[Callable, Callable]:  # fmt: skip
+        """``factorise`` and ``update`` of :func:`newton_iterate` for this step, on ``ws``."""
