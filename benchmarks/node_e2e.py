@@ -1,0 +1,577 @@
+"""flycast_node end to end (issue 5, target 4): the benchmark bag in real time, rerun on.
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/node_e2e.py [--params-file FILE]
+        [--set NAME:=VALUE ...] [--duration SECONDS] [--json FILE]
+
+What it does
+------------
+1. isolates ROS as soak.py and the main job do (``main_job.isolate``: own domain id, by
+   default 140-149, LOCALHOST discovery, ROS logs in a temporary folder), works out the
+   node's settings from the parameters file and the ``--set`` overrides the way the node
+   does (``flycast_ros.ros.params``), and starts ``flycast_node`` as its own process (found
+   through the ament index) with them, the rerun sink ``rrd:<temporary folder>/cast.rrd``
+   and ``diagnostics_period`` 0.2 s (the cast lasts 1.13 s: a few periods rather than one;
+   a ``--set`` may change it);
+2. once the node publishes its first line state, starts the driver, a child process of
+   this script (``--drive``, its own process group): it reads the bag's rod-tip twists with
+   flycast_play's reader (``--duration``: only the first SECONDS of them), waits for the
+   node's subscription, and publishes each message as flycast_play does (its recorded
+   bytes, header stamps unchanged, at its recorded time after the first), reading
+   ``time.monotonic()`` just before each publish; it writes the (stamp, publish time) pairs
+   to a file when done;
+3. meanwhile this process listens as an independent subscriber (soak.py's listener:
+   ``line/state``, ``line/rod_tip_force``, ``line/marker`` counted and checked for
+   non-finite values, every ``/diagnostics`` period kept), reads ``time.monotonic()`` on the
+   receipt of each ``line/state`` and keeps its DDS source timestamp (when the node
+   published it), and samples the node's CPU time every 50 ms;
+4. after the bag, waits for the node to take in the last input (main_job's wait: the
+   input time-out and a diagnostics period without lag), reads the node's VmRSS and VmHWM
+   (``/proc/PID/status``) again, stops the node (SIGINT: it flushes the recording and
+   prints its exit summary) and the driver by process group, and reads the recording back
+   (``flycast_ros.viz.rerun_log.read_recording``).
+
+Every wait has a deadline (``--timeout``). It prints a markdown table and, when the whole bag
+was replayed, writes it to ``benchmarks/results/node_e2e.md``; ``--json`` writes the numbers
+(with every line state's lag). Exit status 0 when the node ran and exited cleanly, line
+states of the cast arrived, none was non-finite and the recording reads back; 1 otherwise
+(the reason on stderr). The targets are reported, not enforced: they depend on the machine
+and its load.
+
+Definitions
+-----------
+Clock: ``time.monotonic()`` (CLOCK_MONOTONIC, one clock for all processes of a Linux
+machine), in the driver and in this process. DDS source timestamps are CLOCK_REALTIME; they
+are moved onto the monotonic clock by the difference of the two clocks, read once.
+
+Lag: the node stamps every output with the input time its line state belongs to. For each
+line state of the cast (stamp within the input's first and last stamp; each stamp counted
+once, at its first receipt, so a state republished while the node waits for input does not
+count again), lag = (time this process received the ``line/state``) - (time the driver
+published the input sample of that stamp, interpolated linearly between the two samples
+around it). It adds up the input's delivery to the node, its wait in the node's queue and
+for the next tick, the step quantisation (the node steps only when input covers a whole
+step), the stepping, the publishing and rerun logging of the tick, and the delivery to this
+process; the part up to the node's publication (the state's source timestamp) is reported
+apart.
+
+Real-time factor over the cast: the node's cumulative ``simulated_total`` (it does not count
+skipped input) over wall time across the diagnostics periods lying wholly inside the input
+(periods whose start and end diagnostics this process received between the driver's first
+and last publish), and the lowest ``real_time_factor`` of those periods. A node that keeps
+pace measures 1 within a few per cent (the simulation trails its input by up to one step
+at each end of a period): it cannot run ahead of its input, so skipped input is the sharper
+sign of falling behind.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path[:0] = [str(HERE), str(REPO / "scripts")]
+
+import _common  # noqa: E402  (one core for numpy, also in the node: set before numpy)
+
+DEFAULT_BAG = REPO / "bags" / "benchmark"
+DEFAULT_PARAMS = REPO / "msg_configs" / "node.yaml"
+TOPIC = "/rod_tip/twist"
+DIAGNOSTICS_PERIOD = 0.2  # s
+SAMPLE_PERIOD = 0.05  # s between readings of the node's CPU time
+RTF_TARGET, LAG_P99, RSS_TARGET = 1.0, 0.050, 400e6  # -, s, bytes
+STAMP_SLACK = 1000  # ns: the node's float stamps round within this of the input's
+SCHEDULE_KEYS = {  # the keys each schedule type reads, with their units
+    "fixed": {"dt": "s"},
+    "paper": {"dt_coarse": "s", "dt_fine": "s", "a": "1/s", "tau": "s"},
+    "adaptive": {"dt_coarse": "s", "dt_fine": "s", "theta_tolerance": "rad",
+                 "velocity_tolerance": "m/s", "max_tip_dv": "m/s"},
+}  # fmt: skip
+
+
+# ---------------------------------------------------------------------------- settings
+def node_parameters(params_file: Path, sets: list[str]) -> dict[str, Any]:
+    """The parameter values the node starts with: its defaults, then the ``flycast_node``
+    (and ``/**``) section of ``params_file`` with nested keys joined by dots as ROS does,
+    then the ``NAME:=VALUE`` items of ``sets`` (values read as YAML, as ``-p`` reads them)."""
+    from main_job import JobError
+
+    from flycast_ros.config.scenario import read_yaml
+    from flycast_ros.ros.params import Settings
+
+    def flat(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in tree.items():
+            if isinstance(value, dict):
+                out.update(flat(value, f"{prefix}{key}."))
+            else:
+                out[prefix + key] = value
+        return out
+
+    values = {k: v for k, v in Settings().__dict__.items() if k != "scenario_overrides"}
+    data = read_yaml(params_file.read_text()) or {}
+    for section in ("/**", "flycast_node"):
+        values.update(flat((data.get(section) or {}).get("ros__parameters") or {}))
+    for item in sets:
+        name, sep, raw = item.partition(":=")
+        if not sep or not name:
+            raise JobError(f"--set {item!r}: expected NAME:=VALUE")
+        values[name] = read_yaml(raw)
+    return values
+
+
+def describe_settings(params: dict[str, Any]) -> dict[str, Any]:
+    """The solver and real-time settings the node runs with (validated as the node does)."""
+    from main_job import JobError
+
+    from flycast_ros.ros.params import ParameterError, load_node_scenario, validate_settings
+
+    try:
+        settings = validate_settings(params)
+        scenario = load_node_scenario(settings)
+    except ParameterError as exc:
+        raise JobError(str(exc)) from exc
+    schedule = scenario.get("schedule")
+    return {
+        "ds": float(scenario.get("solver.ds")), "method": scenario.get("solver.method"),
+        "schedule": {"type": schedule["type"],
+                     **{k: schedule[k] for k in SCHEDULE_KEYS[schedule["type"]]}},
+        "publish_rate": settings.publish_rate, "step_budget": settings.step_budget,
+        "max_lag": settings.max_lag, "rerun_rate": settings.rerun_rate,
+        "diagnostics_period": settings.diagnostics_period,
+    }  # fmt: skip
+
+
+# ---------------------------------------------------------------------------- the driver
+def stamp_ns(msg: Any) -> int:
+    """The header stamp of ``msg`` in integer ns (exact, unlike float seconds near 1.8e9)."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def drive(bag_path: Path, duration: float | None, out: Path, wait: float) -> int:
+    """The driver child: publish the bag (its first ``duration`` s) in real time, as
+    flycast_play does; write the stamps (ns), publish and due times (monotonic s) to
+    ``out`` (.npz)."""
+    import numpy as np
+    import rclpy
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+
+    from flycast_ros.ros.play import SETTLE, PlayError, load_bag
+
+    try:
+        records = load_bag(bag_path, [TOPIC]).records
+    except PlayError as exc:
+        print(f"driver: {exc}", file=sys.stderr, flush=True)
+        return 1
+    t0 = records[0][0]
+    if duration is not None:
+        records = [r for r in records if r[0] - t0 <= duration * 1e9]
+    stamps = np.array(
+        [stamp_ns(deserialize_message(raw, TwistStamped)) for _, _, raw in records], np.int64
+    )
+    rclpy.init()
+    node = rclpy.create_node("flycast_e2e_driver")
+    try:
+        pub = node.create_publisher(  # flycast_play's QoS
+            TwistStamped, TOPIC, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        )
+        deadline = time.monotonic() + wait
+        while pub.get_subscription_count() == 0:
+            if time.monotonic() > deadline:
+                print("driver: the node did not subscribe", file=sys.stderr, flush=True)
+                return 1
+            time.sleep(0.01)
+        time.sleep(SETTLE)  # discovery settles on the node's side too
+        wall0 = time.monotonic()
+        due = wall0 + np.array([(ts - t0) * 1e-9 for ts, _, _ in records])
+        sent = np.empty(len(records))
+        for k, (_, _, raw) in enumerate(records):
+            while (now := time.monotonic()) < due[k]:
+                time.sleep(min(due[k] - now, 0.05))
+            sent[k] = time.monotonic()
+            pub.publish(raw)
+        np.savez(out, stamp_ns=stamps, sent=sent, due=due)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# ---------------------------------------------------------------------------- the run
+def memory(pid: int) -> tuple[int, int] | None:
+    """(VmRSS, VmHWM) of process ``pid`` in bytes: resident now and at its peak; None when
+    the process is gone."""
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError:
+        return None
+    kib = dict(ln.split()[:2] for ln in lines if ln.startswith(("VmRSS:", "VmHWM:")))
+    return int(kib["VmRSS:"]) * 1024, int(kib["VmHWM:"]) * 1024
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--bag", type=Path, default=DEFAULT_BAG, help="rosbag2 of rod-tip twists")
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="replay only the bag's first SECONDS (then no results file)",
+    )
+    p.add_argument(
+        "--params-file",
+        type=Path,
+        default=DEFAULT_PARAMS,
+        help=f"node parameters YAML (default {DEFAULT_PARAMS.relative_to(REPO)})",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="node parameter override, e.g. scenario.solver.ds:=0.02 (repeatable)",
+    )
+    p.add_argument("--domain-id", type=int, default=140 + os.getpid() % 10)
+    p.add_argument("--timeout", type=float, default=90.0, help="s for the whole run")
+    p.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    p.add_argument("--drive", type=Path, default=None, help=argparse.SUPPRESS)
+    return p.parse_args(argv)
+
+
+def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
+    """Steps 1-4 of the module docstring; returns the numbers."""
+    import numpy as np
+    from main_job import JobError, executable, stop
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import PointCloud2
+    from soak import cpu_seconds, load_average, make_listener
+
+    from flycast_ros.viz.rerun_log import read_recording
+
+    deadline = time.monotonic() + args.timeout
+    rrd = work / "cast.rrd"
+    sets = [f"rerun_sink:=rrd:{rrd}", f"diagnostics_period:={DIAGNOSTICS_PERIOD}", *args.set]
+    settings = describe_settings(node_parameters(args.params_file, sets))
+    node_cmd = [str(executable("flycast_node")), "--ros-args", "--params-file",
+                str(args.params_file), *[x for item in sets for x in ("-p", item)]]  # fmt: skip
+    node_log_path, times_path = work / "node.log", work / "input_times.npz"
+    node_log, drive_log = node_log_path.open("w"), (work / "driver.log").open("w")
+    listener = make_listener(args.domain_id)
+    received: list[tuple[float, int, int]] = []  # (receipt time, stamp ns, source time ns)
+    listener.node.create_subscription(
+        PointCloud2, "/line/state",
+        lambda m, info: received.append((time.monotonic(), stamp_ns(m),
+                                         info["source_timestamp"])),
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+    )  # fmt: skip
+    realtime_offset_ns = time.time_ns() - time.monotonic_ns()
+    node = subprocess.Popen(node_cmd, stdout=node_log, stderr=node_log, start_new_session=True)
+    driver, wall_popen = None, time.monotonic()
+    try:
+        listener.spin_until(lambda: listener.states > 0 or node.poll() is not None, deadline,
+                            "the node's first line state")  # fmt: skip
+        if node.poll() is not None:
+            raise JobError(f"flycast_node exited with status {node.returncode}")
+        startup, mem_start = time.monotonic() - wall_popen, memory(node.pid)
+        if mem_start is None:
+            raise JobError("flycast_node is gone after its first line state")
+        loads = [load_average()]
+        driver_cmd = [sys.executable, str(Path(__file__).resolve()), "--drive", str(times_path),
+                      "--bag", str(args.bag), "--timeout",
+                      str(max(deadline - time.monotonic() - 5.0, 1.0))]  # fmt: skip
+        if args.duration is not None:
+            driver_cmd += ["--duration", str(args.duration)]
+        driver = subprocess.Popen(driver_cmd, stdout=drive_log, stderr=drive_log,
+                                  start_new_session=True)  # fmt: skip
+        cpu: list[tuple[float, float]] = []  # (time, node CPU s)
+        while driver.poll() is None:
+            if time.monotonic() > deadline:
+                raise JobError("timed out waiting for the driver")
+            if node.poll() is not None:
+                raise JobError(f"flycast_node exited with status {node.returncode} mid-run")
+            listener.executor.spin_once(timeout_sec=0.01)
+            if not cpu or time.monotonic() >= cpu[-1][0] + SAMPLE_PERIOD:
+                cpu.append((time.monotonic(), cpu_seconds(node.pid)))
+        if driver.returncode != 0:
+            raise JobError(f"the driver exited with status {driver.returncode}")
+        listener.wait_caught_up(deadline, "the node to take in the last input")
+        mem_end = memory(node.pid)
+        if mem_end is None:
+            raise JobError("flycast_node is gone before it was stopped")
+        loads.append(load_average())
+    finally:
+        node_status = stop(node)
+        if driver is not None:
+            stop(driver)
+        listener.close()
+        node_log.close()
+        drive_log.close()
+    try:
+        frames = len(read_recording(rrd).get("cast/line", {}).get("sim_time", []))
+        recording_error = ""
+    except Exception as exc:  # noqa: BLE001 - whatever rerun raises: the recording is bad
+        frames, recording_error = 0, f"{type(exc).__name__}: {exc}"
+    inputs = dict(np.load(times_path))
+    log_text = node_log_path.read_text(errors="replace")
+    s = summarise(inputs, received, realtime_offset_ns, listener, cpu, log_text)
+    s.update({
+        "bag": str(args.bag), "duration_option": args.duration, "settings": settings,
+        "params_file": str(args.params_file), "set": args.set, "domain_id": args.domain_id,
+        "node_startup_seconds": round(startup, 2), "load_average": loads,
+        "rss_start": mem_start[0], "hwm_start": mem_start[1],
+        "rss_end": mem_end[0], "hwm_end": mem_end[1],
+        "recording_frames": frames, "recording_error": recording_error,
+        "node_exit_status": node_status,
+        "node_traceback": "Traceback" in log_text,
+    })  # fmt: skip
+    return s
+
+
+def spread(x: Any) -> dict[str, float]:
+    """p50, p95, p99, max and min of the values ``x`` (NaN when there are none)."""
+    import numpy as np
+
+    if not len(x):
+        return dict.fromkeys(("p50", "p95", "p99", "max", "min"), math.nan)
+    p50, p95, p99 = np.percentile(x, [50, 95, 99])
+    return {"p50": float(p50), "p95": float(p95), "p99": float(p99),
+            "max": float(np.max(x)), "min": float(np.min(x))}  # fmt: skip
+
+
+def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int]],
+              realtime_offset_ns: int, listener: Any, cpu: list[tuple[float, float]],
+              log_text: str) -> dict[str, Any]:  # fmt: skip
+    """Lag, real-time factor, counts and CPU share from what was sent (``inputs``: the
+    driver's file) and received (``received``: line/state receipts; ``listener``: soak.py's).
+    ``realtime_offset_ns``: CLOCK_REALTIME - CLOCK_MONOTONIC, to place the DDS source
+    timestamps (realtime) on the monotonic clock."""
+    import numpy as np
+
+    input_ns, sent, due = inputs["stamp_ns"], inputs["sent"], inputs["due"]
+    first, last = int(input_ns[0]), int(input_ns[-1])
+
+    def rel(x: Any) -> Any:
+        """s since the first input stamp, of stamps in ns."""
+        return (x - first) * 1e-9
+
+    wall = np.array([r[0] for r in received])
+    ns = np.array([r[1] for r in received], dtype=np.int64)
+    source = np.array([r[2] for r in received], dtype=np.int64)
+    in_cast = (ns >= first - STAMP_SLACK) & (ns <= last + STAMP_SLACK)
+    stamps, index = np.unique(ns[in_cast], return_index=True)  # first receipt of each stamp
+    input_sent = np.interp(rel(stamps), rel(input_ns), sent)
+    lag = wall[in_cast][index] - input_sent
+    published = (source[in_cast][index] - realtime_offset_ns) * 1e-9 - input_sent
+
+    sim, inp = listener.diagnostics["simulation"], listener.diagnostics["input"]
+    # diagnostics periods wholly inside the input: [previous receipt, receipt] within it
+    history = [(w, d["simulation"]) for w, d, _ in listener.history]
+    inside = [k for k in range(1, len(history))
+              if history[k - 1][0] >= sent[0] and history[k][0] <= sent[-1]]  # fmt: skip
+    rtf = inside_wall = rtf_min = None
+    if inside:
+        (w0, d0), (w1, d1) = history[inside[0] - 1], history[inside[-1]]
+        inside_wall = w1 - w0
+        rtf = (float(d1["simulated_total"]) - float(d0["simulated_total"])) / inside_wall
+        rtf_min = min(float(history[k][1]["real_time_factor"]) for k in inside)
+    node_lag = [float(d["lag"]) for w, d in history if sent[0] < w <= sent[-1]]
+    cast_cpu = [(w, c) for w, c in cpu if sent[0] <= w <= sent[-1] and c is not None]
+    cpu_share = ((cast_cpu[-1][1] - cast_cpu[0][1]) / (cast_cpu[-1][0] - cast_cpu[0][0])
+                 if len(cast_cpu) > 1 else None)  # fmt: skip
+    m = re.search(r"skipped ([\d.]+) s of input, .*?(\d+) solver failures, (\d+) resets",
+                  log_text)  # fmt: skip
+    exit_summary = next((ln.strip() for ln in log_text.splitlines()
+                         if "received " in ln and " resets" in ln), "")  # fmt: skip
+    frames_logged, compute = int(sim["frames_recorded"]), float(sim["compute_total"])
+    return {
+        "input_messages": int(input_ns.size), "input_seconds": rel(last),
+        "driver_wall": float(sent[-1] - sent[0]),
+        "driver_max_late": float(np.max(sent - due)),
+        "input_received": int(inp["received"]), "input_accepted": int(inp["accepted"]),
+        "states_published": int(sim["published"]), "states_received": len(received),
+        "states_of_cast": int(stamps.size),
+        "lag": spread(lag), "lag_at_publication": spread(published),
+        "lag_series": np.round(np.column_stack([rel(stamps), lag, published]), 6).tolist(),
+        "node_lag_max": max(node_lag) if node_lag else None,
+        "real_time_factor": rtf, "real_time_factor_min_period": rtf_min,
+        "periods_inside": len(inside), "periods_inside_seconds": inside_wall,
+        "skips": int(sim["skips"]), "skipped_input_seconds": float(sim["skipped_input"]),
+        "solver_failures": int(sim["solver_failures"]), "resets": int(sim["resets"]),
+        "exit_skipped_seconds": float(m[1]) if m else None,
+        "exit_solver_failures": int(m[2]) if m else None,
+        "exit_resets": int(m[3]) if m else None,
+        "non_finite_received": sum(listener.bad.values()),
+        "line_nodes": int(sim["nodes"]),
+        "solver_speed": float(sim["simulated_total"]) / compute if compute else None,
+        "recording_ms_per_frame": (1e3 * float(sim["recording_total"]) / frames_logged
+                                   if frames_logged else None),
+        "node_cpu_share": cpu_share, "node_exit_summary": exit_summary,
+    }  # fmt: skip
+
+
+# ---------------------------------------------------------------------------- reporting
+def _num(x: float | None, fmt: str) -> str:
+    """``x`` formatted, "n/a" when it could not be measured."""
+    return "n/a" if x is None else format(x, fmt)
+
+
+def _ms(seconds: float) -> str:
+    """s as ms with one decimal."""
+    return f"{1e3 * seconds:.1f}"
+
+
+def table(s: dict[str, Any]) -> str:
+    """The markdown table of the run: quantity, measured, target, met."""
+    st, mib, lag, pub = s["settings"], 2**20, s["lag"], s["lag_at_publication"]
+    units = SCHEDULE_KEYS[st["schedule"]["type"]]
+    schedule = ", ".join(f"{k} {st['schedule'][k]:g} {unit}" for k, unit in units.items())
+    rtf, hwm = s["real_time_factor"], max(s["hwm_start"], s["hwm_end"])
+    if rtf is None:
+        rtf_met = "n/a (no diagnostics period inside the input)"
+    elif rtf >= RTF_TARGET:
+        rtf_met = "yes"
+    else:
+        rtf_met = (f"no, by {100 * (RTF_TARGET - rtf):.1f} %"
+                   + (f" ({s['skipped_input_seconds']:.3f} s of input skipped)"
+                      if s["skips"] else " (no input skipped)"))  # fmt: skip
+    lag_met = "n/a" if math.isnan(lag["p99"]) else ("yes" if lag["p99"] <= LAG_P99 else "no")
+    rows = [
+        ("input", f"{Path(s['bag']).name}: {s['input_messages']} TwistStamped,"
+                  f" {s['input_seconds']:.3f} s, published in {s['driver_wall']:.3f} s (at most"
+                  f" {_ms(s['driver_max_late'])} ms behind schedule); the node received"
+                  f" {s['input_received']}, accepted {s['input_accepted']}", "", ""),
+        ("settings", f"ds {st['ds']:g} m ({s['line_nodes']} nodes), {st['method']} solver,"
+                     f" {st['schedule']['type']} schedule ({schedule}); publish_rate"
+                     f" {st['publish_rate']:g} Hz, step_budget {st['step_budget']:g}, max_lag"
+                     f" {st['max_lag']:g} s; rerun to .rrd at {st['rerun_rate']:g} Hz;"
+                     f" diagnostics every {st['diagnostics_period']:g} s", "", ""),
+        ("**real-time factor** over the cast (/diagnostics: simulated s / wall s over the"
+         " periods wholly inside the input); lowest period",
+         f"**{_num(rtf, '.3f')}** over {s['periods_inside']} periods"
+         f" ({_num(s['periods_inside_seconds'], '.2f')} s); lowest"
+         f" {_num(s['real_time_factor_min_period'], '.3f')}; solver alone"
+         f" {_num(s['solver_speed'], '.2f')}x real time", f">= {RTF_TARGET:g}", rtf_met),
+        ("**lag behind the input**: receipt of line/state here - publication of the input"
+         " sample of its stamp by the driver (interpolated); clock time.monotonic() ="
+         " CLOCK_MONOTONIC, shared by the processes",
+         f"p50 {_ms(lag['p50'])}, p95 {_ms(lag['p95'])}, **p99 {_ms(lag['p99'])}**, max"
+         f" {_ms(lag['max'])} ms (min {_ms(lag['min'])} ms; {s['states_of_cast']} line states)",
+         f"p99 <= {1e3 * LAG_P99:.0f} ms", lag_met),
+        ("of which until the node published the line state (its DDS source timestamp,"
+         " CLOCK_REALTIME moved to CLOCK_MONOTONIC)",
+         f"p50 {_ms(pub['p50'])}, p95 {_ms(pub['p95'])}, p99 {_ms(pub['p99'])}, max"
+         f" {_ms(pub['max'])} ms", "", ""),
+        ("node's own lag (/diagnostics: newest input stamp - simulated input time)",
+         f"at most {_num(None if s['node_lag_max'] is None else 1e3 * s['node_lag_max'], '.1f')}"
+         " ms at the diagnostics instants", "", ""),
+        ("input skipped (overload policy; /diagnostics / exit summary)",
+         f"{s['skips']} skips, {s['skipped_input_seconds']:.3f} s /"
+         f" {_num(s['exit_skipped_seconds'], '.3f')} s", "", ""),
+        ("solver failures; resets (/diagnostics / exit summary)",
+         f"{s['solver_failures']} / {s['exit_solver_failures']};"
+         f" {s['resets']} / {s['exit_resets']}", "", ""),
+        ("line states", f"{s['states_published']} published since start-up,"
+                        f" {s['states_received']} received ({s['states_of_cast']} distinct"
+                        f" stamps in the cast); non-finite values received"
+                        f" {s['non_finite_received']}", "", ""),
+        ("**node memory** (VmRSS; peak VmHWM)",
+         f"{s['rss_start'] / mib:.1f} MiB at start, {s['rss_end'] / mib:.1f} MiB at end;"
+         f" peak **{hwm / mib:.1f} MiB**", f"RSS <= {RSS_TARGET / 1e6:.0f} MB"
+         f" ({RSS_TARGET / mib:.0f} MiB)", "yes" if hwm <= RSS_TARGET else "no"),
+        ("node CPU during the cast; machine load",
+         f"{_num(None if s['node_cpu_share'] is None else 100 * s['node_cpu_share'], '.0f')} %"
+         f" of one core; 1-min load average {' -> '.join(s['load_average'])} ({os.cpu_count()}"
+         " CPUs)", "", ""),
+        ("rerun recording", f"{s['recording_frames']} line frames read back;"
+                            f" {_num(s['recording_ms_per_frame'], '.2f')} ms per frame in the"
+                            " node", "", ""),
+        ("node start-up; exit", f"{s['node_startup_seconds']:.1f} s to the first line state;"
+                                f" exit status {s['node_exit_status']},"
+                                f" {'a' if s['node_traceback'] else 'no'} traceback", "", ""),
+    ]  # fmt: skip
+    lines = ["| quantity | measured | target | met |", "| --- | --- | --- | --- |"]
+    lines += [f"| {' | '.join(row)} |" for row in rows]
+    return "\n".join(lines)
+
+
+def check(s: dict[str, Any]) -> list[str]:
+    """What went wrong (empty: all well); the targets are not checked."""
+    problems = []
+    if s["states_of_cast"] == 0:
+        problems.append("no line state of the cast received")
+    if s["non_finite_received"]:
+        problems.append(f"{s['non_finite_received']} non-finite values received")
+    if s["recording_frames"] == 0:
+        problems.append(f"the rerun recording holds no line frame {s['recording_error']}")
+    if s["node_exit_status"] != 0 or s["node_traceback"]:
+        problems.append(f"the node exited with status {s['node_exit_status']}"
+                        f"{' and a traceback' if s['node_traceback'] else ''}")  # fmt: skip
+    return problems
+
+
+def code_version() -> str:
+    """The commit the node's code is at, and whether flycast_ros/ has uncommitted changes
+    (the node runs from the work tree, so they are what was measured)."""
+
+    def git(*cmd: str) -> str:
+        return subprocess.run(["git", "-C", str(REPO), *cmd], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()  # fmt: skip
+
+    try:
+        head = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "--", "flycast_ros")
+    except (OSError, subprocess.SubprocessError):
+        return "code version unknown"
+    return f"commit {head}" + (" with uncommitted changes under flycast_ros/" if dirty else "")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    if args.drive is not None:
+        return drive(args.bag, args.duration, args.drive, args.timeout)
+    import shutil
+
+    from main_job import JobError, isolate
+
+    log_dir = isolate(args.domain_id)
+    work = Path(tempfile.mkdtemp(prefix="flycast_node_e2e_"))
+    command = "benchmarks/node_e2e.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    try:
+        s = run(args, work)
+    except (JobError, OSError) as exc:
+        print(f"node_e2e: error: {exc} (logs in {work}, ROS logs in {log_dir})", file=sys.stderr)
+        return 1
+    text = table(s)
+    print(text)
+    if args.duration is None:
+        _common.write(
+            "node_e2e.md", "flycast_node end to end: the benchmark bag in real time, rerun on",
+            f"`{command.strip()}` on {_common.machine()}; {code_version()}; node parameters"
+            f" {args.params_file.name}{' ' + ' '.join(args.set) if args.set else ''}."
+            f" Method and definitions: the module docstring of benchmarks/node_e2e.py.\n\n"
+            f"{text}\n\nNode exit summary: `{s['node_exit_summary']}`\n",
+        )  # fmt: skip
+    if args.json is not None:
+        args.json.write_text(json.dumps(s, indent=2) + "\n")
+    problems = check(s)
+    if problems:
+        print(f"node_e2e: FAILED: {'; '.join(problems)} (logs in {work})", file=sys.stderr)
+        return 1
+    shutil.rmtree(work, ignore_errors=True)
+    shutil.rmtree(log_dir, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
