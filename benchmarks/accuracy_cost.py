@@ -70,7 +70,8 @@ CANDIDATES = (
     + [{"solver.ds": 0.0033, **_BDF2, "schedule.type": "fixed", "schedule.dt": 1e-4}]
 )  # fmt: skip
 QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}, {"solver.ds": 0.01, **_NEWMARK, **_ADAPTIVE}]
-SOLVER_CHECK = {"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}  # also with banded and shooting
+SOLVER_CHECK = {"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}  # run with each of SOLVERS
+SOLVERS = ("block", "banded", "shooting")
 
 
 def tag(settings: dict) -> str:
@@ -177,7 +178,7 @@ def main() -> None:
     lines = [f"{_common.machine()}.", ""]
     lines += _reference_section(ladder, run({**REFERENCE_LADDER[-1], "solver.method": "banded"}))
     candidates = QUICK if args.quick else CANDIDATES
-    candidates = candidates + [{**SOLVER_CHECK, "solver.method": m} for m in ("banded", "shooting")]
+    candidates = candidates + [{**SOLVER_CHECK, "solver.method": m} for m in SOLVERS]
     rows = []
     for settings in candidates:
         data = run(settings, fresh=args.fresh)
