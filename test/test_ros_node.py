@@ -502,7 +502,7 @@ def test_rerun_recording_at_its_rate_with_resets(tmp_path: Path) -> None:
         try:
             stream(ex, rig, T0, T0 + 0.4, lambda t: (2.0, 0.0))
             assert spin_until(ex, lambda: node.live.sim.time > 0.35, 5.0)
-            node.live.reset("~/reset service")
+            node._on_reset(Trigger.Request(), Trigger.Response())  # the service, in-process
             stream(ex, rig, T0 + 10.0, T0 + 10.2, lambda t: (1.0, 0.0))
             assert spin_until(ex, lambda: node.live.sim.time > 0.15, 5.0)
             steps = node.live.counts["steps"]

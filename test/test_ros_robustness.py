@@ -1,23 +1,29 @@
-"""flycast_node under bad input and faults (the cheap part of issue 6), in-process."""
+"""flycast_node under bad input, floods and faults (issue 6), in-process; the input path's
+parts (decoding, shedding) directly."""
 
 from __future__ import annotations
 
 import math
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
 
 import numpy as np
+import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rcl_interfaces.srv import GetParameters
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message, serialize_message
 from test_ros_helpers import ros_context, spin_until
 from test_ros_node import T0, cleanup, make, stamp, stream
 
 from flycast_ros.core.simulation import SolverFailure
 from flycast_ros.ros import messages
+from flycast_ros.ros.drain import Shedder, decode_stamped_vector
 
 
 def record_samples(node) -> list[tuple[float, float, float]]:
@@ -168,9 +174,12 @@ def test_burst_of_1000_messages_node_stays_responsive() -> None:
             for k in range(1000):  # 2 s of 500 Hz input, all at once
                 rig.twist(T0 + 0.002 * k, 1.0)
             n_states = len(rig.states)
-            assert spin_until(ex, lambda: len(rig.states) >= n_states + 10, 5.0)
+            spin_until(ex, lambda: False, 1.0)
+            # the output keeps its rate through the burst (OUTPUT_SHARE: see the flood test)
+            assert len(rig.states) - n_states >= OUTPUT_SHARE * 60.0, len(rig.states) - n_states
             assert spin_until(ex, lambda: node.live.counts["received"] >= 900, 10.0)
             assert node.live.buffer.counters.dropped == 0
+            assert node.input_counts["undecodable"] == 0 and node.shedders["twist"].shed == 0
             # overload policy: the simulation is within max_lag (plus a step) of the input
             assert spin_until(
                 ex,
@@ -222,11 +231,124 @@ def test_slow_ticks_still_see_all_input_and_skip() -> None:
             cleanup(node, rig, ex)
 
 
+def test_input_is_taken_by_the_tick_not_the_executor() -> None:
+    """The executor never runs the input subscriptions (each message would cost it ~0.25 ms);
+    the tick takes them, all queued messages at once."""
+    with ros_context() as (ctx, _):
+        node, rig, ex = make(ctx)
+        node.tick_timer.cancel()
+        try:
+            for k in range(5):
+                rig.twist(T0 + 0.002 * k, 1.0)
+            spin_until(ex, lambda: False, 0.3)  # delivered, queued, not taken
+            assert node.live.counts["received"] == 0
+            node._on_tick()
+            assert node.live.counts["received"] == 5
+            assert node.live.buffer.newest_stamp == T0 + 0.008
+        finally:
+            cleanup(node, rig, ex)
+
+
+def test_unstamped_input_is_stamped_at_its_receipt_not_at_the_tick() -> None:
+    """Zero stamps are the node clock at the middleware's receipt of the message, not the
+    time of the tick that takes it (up to a period, 17 ms, later): 200 Hz unstamped input
+    keeps its spacing, none is late."""
+    with ros_context() as (ctx, _):
+        node, rig, ex = make(ctx)
+        offered = record_samples(node)
+        try:
+            sent, wall0 = [], time.monotonic()
+            for k in range(40):  # 0.2 s at 200 Hz, every stamp zero
+                rig.twist(0.0, 1.0)
+                sent.append(time.time())  # the node clock (ROS time is the system clock)
+                while time.monotonic() < wall0 + (k + 1) / 200.0:
+                    ex.spin_once(timeout_sec=0.001)
+            assert spin_until(ex, lambda: len(offered) == 40, 5.0), len(offered)
+            assert node.live.counts["zero_stamp"] == 40 and node.live.buffer.counters.late == 0
+            delay = np.array([t for t, _, _ in offered]) - np.array(sent)
+            # in-process delivery takes well under a millisecond; stamped at the tick the
+            # delays would spread over the tick period (about 8 ms on average)
+            assert np.all(delay > -1e-3) and np.median(delay) < 2e-3, delay
+        finally:
+            cleanup(node, rig, ex)
+
+
+def test_undecodable_input_is_counted_and_dropped() -> None:
+    with ros_context() as (ctx, _):
+        node, rig, ex = make(ctx)
+        try:
+            rig.pub.publish(b"\x00\x01\x00\x00\xff\xff")  # raw bytes: a truncated TwistStamped
+            rig.twist(T0, 1.0)
+            assert spin_until(ex, lambda: node.live.counts["received"] == 1, 5.0)
+            assert node.input_counts["undecodable"] == 1
+            _, _, values = node._input_status(time.monotonic(), node._now())
+            assert values["undecodable"] == 1
+        finally:
+            cleanup(node, rig, ex)
+
+
+def _cdr(encapsulation: bytes, frame: bytes, align: int, order: str) -> bytes:
+    """A TwistStamped (stamp 5 s + 7 ns, linear (1.5, -2.5, 3.25)) serialised by hand."""
+    body = struct.pack(order + "iII", 5, 7, len(frame) + 1) + frame + b"\0"
+    body += b"\0" * (-len(body) % align)
+    return encapsulation + body + struct.pack(order + "6d", 1.5, -2.5, 3.25, 0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("frame", ["", "w", "map", "cast", "world", "base_link", "odom_ü"])
+def test_decode_stamped_vector_matches_rclpy(frame: str) -> None:
+    """The direct CDR reading gives what rclpy's deserialisation gives, whatever the frame
+    id's length (it shifts the vector's 8-byte alignment); PoseStamped reads pose.position."""
+    twist = TwistStamped()
+    twist.header.stamp, twist.header.frame_id = stamp(T0 + 0.123456789), frame
+    twist.twist.linear.x, twist.twist.linear.y, twist.twist.linear.z = 1.5, -2.5, 3.25
+    twist.twist.angular.x = 9.0
+    got = decode_stamped_vector(serialize_message(twist), TwistStamped, lambda m: m.twist.linear)
+    assert got[0] == pytest.approx(T0 + 0.123456789, abs=1e-12)
+    assert got[1:] == (frame, (1.5, -2.5, 3.25))
+    pose = PoseStamped()
+    pose.header = twist.header
+    pose.pose.position.x, pose.pose.position.z, pose.pose.orientation.w = 0.3, 1.8, 1.0
+    got = decode_stamped_vector(serialize_message(pose), PoseStamped, lambda m: m.pose.position)
+    assert got[0] == pytest.approx(T0 + 0.123456789, abs=1e-12)
+    assert got[1:] == (frame, (0.3, 0.0, 1.8))
+
+
+def test_decode_stamped_vector_other_encodings_and_garbage() -> None:
+    """Big-endian CDR is read directly; XCDR2 (4-byte alignment) goes through rclpy; what
+    neither can read is None. Each hand-made message is checked against rclpy first."""
+    linear = lambda m: m.twist.linear  # noqa: E731
+    for encapsulation, align, order in ((b"\0\0\0\0", 8, ">"), (b"\0\x07\0\0", 4, "<")):
+        raw = _cdr(encapsulation, b"abcd", align, order)  # a 5-byte string: alignments differ
+        msg = deserialize_message(raw, TwistStamped)
+        assert (msg.header.frame_id, msg.twist.linear.z) == ("abcd", 3.25)
+        assert decode_stamped_vector(raw, TwistStamped, linear) == (
+            5 + 7e-9, "abcd", (1.5, -2.5, 3.25)
+        )  # fmt: skip
+    raw = serialize_message(TwistStamped())
+    for garbage in (b"", raw[:20], raw[:4] + b"\xff" * 12):
+        assert decode_stamped_vector(garbage, TwistStamped, linear) is None
+
+
+def test_shedder_keeps_one_sample_per_spacing() -> None:
+    shed = Shedder(0.25e-3)
+    flood = T0 + 1e-4 * np.arange(30)  # 10 kHz: every third sample is kept
+    assert [shed.keep(t) for t in flood] == [k % 3 == 0 for k in range(30)]
+    assert shed.shed == 20
+    # zero stamps, out-of-order and jumping-back stamps always reach the input rules
+    assert shed.keep(0.0) and shed.keep(0.0)
+    assert shed.keep(flood[-1] - 0.01) and shed.keep(T0 - 5.0) and not shed.keep(T0 - 4.9999)
+    slow = Shedder(0.25e-3)  # 500 Hz and 2 kHz with jitter: nothing shed
+    assert all(slow.keep(T0 + 0.002 * k) for k in range(50))
+    assert all(slow.keep(T0 + 1.0 + 0.0005 * k + 0.0002 * (k % 2)) for k in range(50))
+    assert slow.shed == 0
+
+
 FLOOD_PUBLISHER = """
-import sys, time
+import struct, sys, time
 import rclpy
 from geometry_msgs.msg import TwistStamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 rate, seconds, t0 = float(sys.argv[1]), float(sys.argv[2]), 1000.0
 rclpy.init()
 node = rclpy.create_node("flood")
@@ -241,13 +363,14 @@ time.sleep(0.25)
 msg = TwistStamped()
 msg.header.frame_id = "world"
 msg.twist.linear.x = 1.0
-wall0, k, n = time.monotonic(), 0, int(rate * seconds)
+raw = bytearray(serialize_message(msg))  # published as bytes, the stamp patched in place:
+wall0, k, n = time.monotonic(), 0, int(rate * seconds)  # half the CPU of a message
 while k < n:
     due = int((time.monotonic() - wall0) * rate)  # messages due by now: publish them
     while k < min(due, n):
         t = t0 + k / rate
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
-        pub.publish(msg)
+        struct.pack_into("<iI", raw, 4, int(t), int(round((t % 1) * 1e9)))
+        pub.publish(bytes(raw))
         k += 1
     time.sleep(0.0005)
 print(k, time.monotonic() - wall0, flush=True)
@@ -255,19 +378,55 @@ node.destroy_node()
 rclpy.shutdown()
 """
 
+OUTPUT_SHARE = 0.75
+"""Share of publish_rate that the line states received by an independent subscriber (the
+rig) must keep through a flood or a burst. The rate holds while the ticks fit their period
+on average (rcl's timer catches up late ticks). Measured in this test on the 2-core machine
+(the rig in this process, the flood's publisher in another, 1-min load 1.3-3.9): 60 Hz, the
+worst run 52 Hz; the executor path this replaced: 30 Hz at load 1.9 (with a publisher that
+built each message), 14-15 Hz at load 5.5. With two extra CPU-bound processes the node
+gets too little CPU for any rate (16-30 Hz): such a machine fails this test. 75 % is below
+what a loaded machine gives and well above a collapse."""
+
 
 def _rss_bytes() -> int:
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-def test_flood_10khz_memory_bounded_output_rate_kept(tmp_path) -> None:
-    """Issue 6's flood, shortened (3 s instead of 10 s): 10 kHz of twists from another
-    process. The node stays responsive (ticks and publishes at its rate), its input buffer
-    stays within buffer_size and its memory does not grow."""
+class ParameterProbe:
+    """Asks the node's parameter service every ``period`` s, one request at a time (a slow
+    answer delays the next question), and times the answers."""
+
+    def __init__(self, rig_node, period: float = 0.05) -> None:
+        self.client = rig_node.create_client(GetParameters, "/flycast_node/get_parameters")
+        self.period = period
+        self.pending: tuple[float, object] | None = None
+        self.next = 0.0  # monotonic s
+        self.answers: list[float] = []  # s
+
+    def poll(self) -> None:
+        now = time.monotonic()
+        if self.pending is None and now >= self.next:
+            request = GetParameters.Request(names=["publish_rate"])
+            self.pending = (now, self.client.call_async(request))
+            self.next = now + self.period
+        elif self.pending is not None and self.pending[1].done():
+            self.answers.append(now - self.pending[0])
+            self.pending = None
+
+
+def test_flood_10khz_output_rate_services_memory(tmp_path) -> None:
+    """Issue 6's flood, shortened (3 s instead of 10 s; the full one and a burst:
+    benchmarks/flood.py): 10 kHz of twists from another process. The output keeps
+    OUTPUT_SHARE of its rate, the parameter service answers throughout, the node takes the
+    input (sheds what it does not need, counted and reported), its buffer stays within
+    buffer_size and its memory does not grow."""
     seconds, rate = 3.0, 10_000.0
     with ros_context() as (ctx, domain_id):
         node, rig, ex = make(ctx, buffer_size=2000)
+        probe = ParameterProbe(rig.node)
+        assert spin_until(ex, probe.client.service_is_ready, 10.0)
         env = {**os.environ, "ROS_DOMAIN_ID": str(domain_id)}
         flood = subprocess.Popen(
             [sys.executable, "-c", FLOOD_PUBLISHER, str(rate), str(seconds)],
@@ -278,23 +437,27 @@ def test_flood_10khz_memory_bounded_output_rate_kept(tmp_path) -> None:
             assert spin_until(ex, lambda: node.live.counts["received"] > 0, 30.0)
             spin_until(ex, lambda: False, 0.5)  # flood under way
             rss0, states0, wall0 = _rss_bytes(), len(rig.states), time.monotonic()
-            buffered = []
+            buffered, level = [], DiagnosticStatus.OK
             while flood.poll() is None and time.monotonic() < wall0 + 30.0:
                 ex.spin_once(timeout_sec=0.01)
+                probe.poll()
                 buffered.append(len(node.live.buffer))
+                if level == DiagnosticStatus.OK:  # one diagnostics window is enough
+                    level, message, _ = node._input_status(time.monotonic(), node._now())
             wall = time.monotonic() - wall0
             states = len(rig.states) - states0
-            received = node.live.counts["received"]
             sent = int(flood.communicate(timeout=10)[0].split()[0])
             assert sent == int(rate * seconds)
-            # The node takes what it can (some 1-2 kHz here: rclpy spends 0.2-0.5 ms per
-            # message, and this process also runs the rig); best effort KEEP_LAST drops the
-            # rest, oldest first. It must keep taking input and stay within its buffer.
-            assert received > 1000, (received, sent)
+            assert states / wall >= OUTPUT_SHARE * 60.0, (states, wall)
+            # services are answered between ticks (a tick lasts at most about a period,
+            # 17 ms; measured: median 3 ms, max 15 ms); 0.5 s would be a stall
+            assert len(probe.answers) >= 10 and max(probe.answers) < 0.5, probe.answers
+            assert np.median(probe.answers) < 0.05, probe.answers
+            # input: taken nearly all (the executor path took 11-35 %), 2 of 3 shed
+            shed, received = node.shedders["twist"].shed, node.live.counts["received"]
+            assert shed + received > 0.5 * sent and shed > received, (shed, received, sent)
+            assert level == DiagnosticStatus.WARN and "input flood" in message
             assert max(buffered) <= 2000
-            # Output: measured about 35 Hz of the 60 Hz on a 2-core machine with the flood's
-            # publisher on the other core; required here: at least half the rate.
-            assert states / wall > 0.5 * 60.0, (states, wall)
             assert _rss_bytes() - rss0 < 30e6  # bounded: no growth with the input count
             lag = node.live.buffer.newest_stamp - (node.live.sim.time + node.live.rod_tip.offset)
             assert lag <= node.settings.max_lag + 0.05 or node.live.counts["skips"] == 0

@@ -56,8 +56,12 @@ def test_adaptive_schedule_goes_fine_on_the_stop_and_coarse_in_the_stroke():
 def test_adaptive_schedule_returns_to_coarse_when_the_line_is_quiet():
     """A line hanging still: the error estimate is ~0, so the step grows from fine to coarse."""
     sc = load_scenario_dict(
-        {"initial": {"angle_deg": -90.0}, "rod_tip": {"type": "still"}, "solver": {"ds": 0.05},
-         "schedule": {"type": "adaptive"}}  # fmt: skip
+        {
+            "initial": {"angle_deg": -90.0},
+            "rod_tip": {"type": "still"},
+            "solver": {"ds": 0.05},
+            "schedule": {"type": "adaptive"},
+        }  # fmt: skip
     )
     sim = build_simulator(sc)
     reports = sim.advance_to(0.2, sc.rod_tip)

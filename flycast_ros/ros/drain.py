@@ -1,38 +1,125 @@
-"""Taking every queued message of a subscription at once (rclpy executor mechanics).
+"""The node's input path: messages taken in batches by the tick, not by the executor.
 
-The executor takes one message per subscription per wait; when a callback (the node's
-tick) lasts longer than its timer period, the timer is ready again at once and input is
-taken at the tick rate only, hidden in the queue: the node would fall behind the input
-without seeing it. :func:`drain_queued` at the start of a tick keeps "newest stamp" (lag,
-overload policy) true. It stops at a wall-clock deadline: under a flood (10 kHz of input,
-some 0.1-0.2 ms of rclpy work per message) draining everything would take the whole tick
-and the output rate would collapse; what is left stays queued (KEEP_LAST: the oldest
-messages give way to the newest) for the executor and the next tick.
+rclpy mechanics only (no physics). Why: rclpy's executor costs about 0.25 ms per message
+(it rebuilds its wait set and makes a task for every message, then deserialises it into
+Python objects, some 35 us of that); a 10 kHz flood of input would need more than a core
+and take the time of the stepping and publishing. So:
+
+* the input subscriptions belong to :class:`TakenByTick`, a callback group that no rclpy
+  executor runs (its ``can_execute`` is False: the executor leaves them out of its wait set);
+* each tick takes what is queued, raw (the CDR bytes, about 4 us a message), with
+  :func:`take_queued`, for at most a share of its period (what is left stays queued for the
+  next tick; the KEEP_LAST queue drops its oldest messages when it is full);
+* :func:`decode_stamped_vector` reads only what the node uses of a TwistStamped or
+  PoseStamped (header stamp, frame id, the first vector: twist.linear, pose.position), about
+  2 us, instead of building the whole Python message;
+* :class:`Shedder` keeps at most one sample per ``MIN_SPACING`` s of stamps, so that input
+  far faster than the simulation needs costs the taking and decoding only (about 7 us a
+  message) and not the input rules (some 15 us more).
 """
 
 from __future__ import annotations
 
+import math
+import struct
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from typing import Any
 
+from rclpy.callback_groups import CallbackGroup
+from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
+_HEADER = {b"\x00\x01": struct.Struct("<iII"), b"\x00\x00": struct.Struct(">iII")}
+"""sec, nanosec, frame_id length, by CDR (XCDR1) encapsulation: little-, big-endian."""
 
-def drain_queued(subscriptions: Iterable[Subscription], limit: int, deadline: float) -> None:
-    """Run each subscription's callback on every message already queued (at most ``limit``
-    per subscription), as the executor would, one after the other, until the
-    ``time.perf_counter()`` ``deadline``.
+_VECTOR = {b"\x00\x01": struct.Struct("<3d"), b"\x00\x00": struct.Struct(">3d")}
 
-    Uses ``Subscription.handle.take_message`` as rclpy's executor does; without it (another
-    rclpy) nothing is taken here and the executor's own delivery remains.
+MIN_SPACING = 0.25e-3
+"""s; a sample stamped less than this after the last kept one is shed: 4 kHz of input at
+most is used (the core's finest steps are 0.2 ms; rod-tip motion has no content near 2 kHz),
+and 2 kHz sources keep every sample even with 50 % jitter (500 Hz is 2 ms apart)."""
+
+StampedVector = tuple[float, str, tuple[float, float, float]]
+"""Header stamp (s), header frame id, the message's first 3-vector (x, y, z)."""
+
+
+class TakenByTick(CallbackGroup):
+    """A callback group no executor runs: its subscriptions are not in the executor's wait
+    set, and only :func:`take_queued` (the node's tick) takes their messages."""
+
+    def can_execute(self, entity: Any) -> bool:
+        return False
+
+    def beginning_execution(self, entity: Any) -> bool:
+        return False
+
+    def ending_execution(self, entity: Any) -> None:
+        pass
+
+
+class Shedder:
+    """Sheds samples stamped less than ``spacing`` s after the last kept one (counted in
+    ``shed``). Any other sample is kept and its stamp becomes the last kept one, so that
+    out-of-order and jumping-back stamps reach the input rules (which count them), as do
+    zero stamps (stamped on receipt by the input rules, so not compared here)."""
+
+    def __init__(self, spacing: float = MIN_SPACING) -> None:
+        self.spacing = spacing
+        self.last = -math.inf
+        self.shed = 0
+
+    def keep(self, stamp: float) -> bool:
+        """True when the sample stamped ``stamp`` (s) is to be used."""
+        if stamp == 0.0:
+            return True
+        if 0.0 < stamp - self.last < self.spacing:
+            self.shed += 1
+            return False
+        self.last = stamp
+        return True
+
+
+def take_queued(subscriptions: Iterable[Subscription], limit: int, deadline: float) -> bool:
+    """Run each subscription's callback ``(message, message_info)`` on the messages already
+    queued (at most ``limit`` per subscription), as the executor would, until the
+    ``time.perf_counter()`` ``deadline``; True when the deadline stopped it.
+
+    A message is only taken before the deadline, so none is lost: what is left stays queued.
     """
     for sub in subscriptions:
-        try:
-            with sub.handle:
-                for _ in range(limit):
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                    if taken is None or time.perf_counter() > deadline:
-                        break
-                    sub.callback(taken[0])
-        except AttributeError:
-            return
+        with sub.handle:
+            for _ in range(limit):
+                if time.perf_counter() > deadline:
+                    return True
+                message = sub.handle.take_message(sub.msg_type, sub.raw)
+                if message is None:
+                    break
+                sub.callback(*message)
+    return False
+
+
+def decode_stamped_vector(
+    raw: bytes, msg_type: type, vector: Callable[[Any], Any]
+) -> StampedVector | None:
+    """Stamp, frame id and first vector of a serialised ``msg_type`` (a std_msgs/Header then
+    a 3-vector of float64, as TwistStamped and PoseStamped begin); None when undecodable.
+
+    Plain CDR (XCDR1, either byte order, what rmw_fastrtps and rosbag2 write) is read
+    directly; anything else is deserialised by rclpy and ``vector(message)`` picked.
+    """
+    head, vec = _HEADER.get(raw[:2]), _VECTOR.get(raw[:2])
+    if head is not None and len(raw) >= 16:
+        sec, nanosec, length = head.unpack_from(raw, 4)
+        # offsets count from the end of the 4-byte encapsulation: stamp at 0, the frame id's
+        # length (with its NUL) at 8, its bytes from 12, the vector at the next multiple of 8
+        start = 4 + ((12 + length + 7) & ~7)
+        if 1 <= length and start + 24 <= len(raw):
+            frame_id = raw[16 : 16 + length - 1].decode("utf-8", "replace")
+            return sec + nanosec * 1e-9, frame_id, vec.unpack_from(raw, start)
+    try:
+        msg = deserialize_message(raw, msg_type)
+    except RuntimeError:  # rclpy's RMWError: Fast CDR cannot read it
+        return None
+    v, stamp = vector(msg), msg.header.stamp
+    return stamp.sec + stamp.nanosec * 1e-9, msg.header.frame_id, (v.x, v.y, v.z)

@@ -29,22 +29,46 @@ places it in the world). Time is the input's header stamps (rules: :mod:`flycast
 With ``use_sim_time`` the node's clock (timers, time-outs, stamps of unstamped input) is
 /clock.
 
-Executor
---------
-Single-threaded. One timer at ``publish_rate`` steps (for at most ``step_budget`` of its
-period) and publishes. Every callback is short (input callbacks only store a sample; the
-tick is bounded by its budget; one solver step is the longest non-interruptible piece), the
-simulator is not thread-safe, and under the GIL more threads would not step faster. Input
-arriving during a tick waits in the subscription queue, and each tick first takes what is
-queued, for at most ``DRAIN_SHARE`` of its period (:func:`flycast_ros.ros.drain.drain_queued`),
-so the simulation knows the newest input even when ticks are longer than their period, and
-a flood of input cannot take the time of the stepping and publishing.
+Executor and input
+------------------
+Single-threaded. One timer at ``publish_rate`` takes the queued input, steps (until
+``step_budget`` of its period has passed since the tick began, so time spent taking a flood
+is not stepped) and publishes. Every callback is short (the tick is bounded by its budgets;
+one solver step is the longest non-interruptible piece), the simulator is not thread-safe,
+and under the GIL more threads would not step faster.
+
+The executor does not take input (mechanics: :mod:`flycast_ros.ros.drain`): it costs some
+0.25 ms a message, so under a 10 kHz flood the node spent most of a core on input, took a
+fifth of it (the oldest of a full queue, 0.1-0.2 s old) and, on a loaded 2-core machine,
+published 35-55 of its 60 Hz (benchmarks/flood.py). The input subscriptions are raw, in a
+callback group no executor runs, and each tick first takes what is queued:
+
+* for at most ``DRAIN_SHARE`` of its period; what is left stays queued for the next tick and
+  a full KEEP_LAST queue (``input_qos_depth``) drops its oldest messages (counted:
+  ``input_left_queued``, the takes that stopped at their deadline);
+* reading only the stamp, frame and vector of each message (7-10 us a message, taking
+  included), with its time of receipt from the middleware: the node clock at receipt (with
+  ``use_sim_time``: /clock at the tick less the message's wall-clock age), so unstamped
+  input keeps its spacing although it is taken in batches;
+* flood rule: a sample stamped less than ``MIN_SPACING`` (0.25 ms) after the last kept one
+  of its topic is shed, counted (``shed``), before the input rules (which cost some 15 us
+  more a sample). At most 4 kHz of input is used; rod-tip motion has no content near that
+  (the core interpolates the samples at its steps, 0.2 ms at the finest). 500 Hz to 2 kHz
+  input is never shed, nor zero, out-of-order or jumping-back stamps.
+
+The input status is WARN ("input flood") while samples are shed or input is left queued;
+messages that cannot be decoded are dropped and counted (``undecodable``). Input is taken
+``publish_rate`` times a second, when the simulation steps anyway, and before a reset
+(``~/reset``, a scenario change): what was received before it belongs to the line before
+it. Services (``~/reset``, parameters) are answered between ticks, never behind queued
+input.
 """
 
 from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
@@ -61,9 +85,16 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 
 from flycast_ros.config.scenario import Scenario, build_simulator
-from flycast_ros.live.cast import LiveCast, Output, warmed_up
+from flycast_ros.live.cast import OK, WARN, LiveCast, Output, warmed_up
 from flycast_ros.ros import messages
-from flycast_ros.ros.drain import drain_queued
+from flycast_ros.ros.drain import (
+    MIN_SPACING,
+    Shedder,
+    StampedVector,
+    TakenByTick,
+    decode_stamped_vector,
+    take_queued,
+)
 from flycast_ros.ros.params import (
     DESCRIPTIONS,
     ParameterError,
@@ -77,6 +108,14 @@ from flycast_ros.ros.params import (
 
 DRAIN_SHARE = 0.25
 """Share of a tick's period spent at most taking queued input before stepping."""
+
+
+def _twist_linear(msg: TwistStamped) -> Any:
+    return msg.twist.linear
+
+
+def _pose_position(msg: PoseStamped) -> Any:
+    return msg.pose.position
 
 
 class FlycastNode(Node):
@@ -114,13 +153,24 @@ class FlycastNode(Node):
             history=HistoryPolicy.KEEP_LAST, depth=s.input_qos_depth,
             reliability=ReliabilityPolicy.BEST_EFFORT,
         )  # fmt: skip
+        taken_by_tick = TakenByTick()  # not run by the executor: see the module docstring
         self.inputs = [
-            self.create_subscription(TwistStamped, s.twist_topic, self._on_twist, in_qos)
-        ]
+            self.create_subscription(
+                TwistStamped, s.twist_topic, self._on_twist, in_qos,
+                callback_group=taken_by_tick, raw=True,
+            )
+        ]  # fmt: skip
         if s.pose_enabled:
             self.inputs.append(
-                self.create_subscription(PoseStamped, s.pose_topic, self._on_pose, in_qos)
-            )
+                self.create_subscription(
+                    PoseStamped, s.pose_topic, self._on_pose, in_qos,
+                    callback_group=taken_by_tick, raw=True,
+                )
+            )  # fmt: skip
+        self.clock_minus_wall = 0.0  # s, node clock minus system clock at the tick
+        self.shedders = {"twist": Shedder(), "pose": Shedder()}
+        self.input_counts = {"undecodable": 0, "input_left_queued": 0}
+        self.input_window = {"shed": 0, "input_left_queued": 0}  # this diagnostics period
         self.pub_marker = self.create_publisher(Marker, s.marker_topic, 10)
         self.pub_state = self.create_publisher(PointCloud2, s.state_topic, 10)
         self.pub_force = self.create_publisher(WrenchStamped, s.force_topic, 10)
@@ -169,6 +219,7 @@ class FlycastNode(Node):
             self.tick_timer = self.create_timer(1.0 / settings.publish_rate, self._on_tick)
         if scenario is not None:
             self.scenario = scenario
+            self._take_input()  # received before the change: for the line before it
             self.live.replace_simulator(warmed_up(build_simulator(scenario)))
         self.get_logger().info("parameters set: " + ", ".join(p.name for p in params))
 
@@ -176,22 +227,47 @@ class FlycastNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_twist(self, msg: TwistStamped) -> None:
-        """Store one rod-tip velocity sample (no physics here)."""
-        lin, stamp = msg.twist.linear, msg.header.stamp
-        self.live.offer_twist(
-            stamp.sec + stamp.nanosec * 1e-9, msg.header.frame_id, (lin.x, lin.y, lin.z),
-            self._now(),
-        )  # fmt: skip
+    def _receipt(self, info: dict[str, Any]) -> float:
+        """Node-clock time (s) at which the middleware received a message."""
+        received = info.get("received_timestamp", 0)
+        return received * 1e-9 + self.clock_minus_wall if received else self._now()
 
-    def _on_pose(self, msg: PoseStamped) -> None:
+    def _decoded(
+        self, raw: bytes, msg_type: type, vector: Callable[[Any], Any], shedder: Shedder
+    ) -> StampedVector | None:
+        """Stamp, frame and vector of a raw message; None when undecodable or shed."""
+        decoded = decode_stamped_vector(raw, msg_type, vector)
+        if decoded is None:
+            self.input_counts["undecodable"] += 1
+        elif not shedder.keep(decoded[0]):
+            self.input_window["shed"] += 1
+            return None
+        return decoded
+
+    def _on_twist(self, raw: bytes, info: dict[str, Any]) -> None:
+        """Store one rod-tip velocity sample (no physics here)."""
+        decoded = self._decoded(raw, TwistStamped, _twist_linear, self.shedders["twist"])
+        if decoded is not None:
+            self.live.offer_twist(*decoded, self._receipt(info))
+
+    def _on_pose(self, raw: bytes, info: dict[str, Any]) -> None:
         """Store one rod-tip position, differentiated into a velocity sample."""
-        p, stamp = msg.pose.position, msg.header.stamp
-        self.live.offer_pose(
-            stamp.sec + stamp.nanosec * 1e-9, msg.header.frame_id, (p.x, p.y, p.z), self._now()
-        )
+        decoded = self._decoded(raw, PoseStamped, _pose_position, self.shedders["pose"])
+        if decoded is not None:
+            self.live.offer_pose(*decoded, self._receipt(info))
+
+    def _take_input(self) -> None:
+        """Take the queued input (module docstring) for at most DRAIN_SHARE of a tick."""
+        s, start = self.settings, time.perf_counter()
+        # without /clock the node clock is the system clock, which stamps receipts
+        clock = self.get_clock()
+        self.clock_minus_wall = self._now() - time.time() if clock.ros_time_is_active else 0.0
+        if take_queued(self.inputs, s.input_qos_depth, start + DRAIN_SHARE / s.publish_rate):
+            self.input_counts["input_left_queued"] += 1
+            self.input_window["input_left_queued"] += 1
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._take_input()  # what was received before the reset belongs to the line before it
         self.live.reset("~/reset service")
         response.success = True
         response.message = "line laid out again; waiting for rod-tip input"
@@ -199,10 +275,12 @@ class FlycastNode(Node):
 
     # ---------------------------------------------------------------- output
     def _on_tick(self) -> None:
-        """Take the queued input, step within the budget (LiveCast.tick), publish."""
+        """Take the queued input, step within the budget (LiveCast.tick), publish. The step
+        budget counts from the tick's start, so that a flood shortens the stepping (the
+        overload policy then skips input) rather than stretching the tick past its period."""
         s, start = self.settings, time.perf_counter()
-        drain_queued(self.inputs, s.input_qos_depth, start + DRAIN_SHARE / s.publish_rate)
-        out = self.live.tick(self._now(), time.perf_counter() + s.step_budget / s.publish_rate)
+        self._take_input()
+        out = self.live.tick(self._now(), start + s.step_budget / s.publish_rate)
         if self.context.ok():  # shutting down (SIGINT): publishers are gone
             self._publish(out)
 
@@ -228,7 +306,7 @@ class FlycastNode(Node):
             messages.diagnostic_status(f"{name}: {what}", *status)
             for what, status in (
                 ("simulation", self.live.simulation_status(now_wall)),
-                ("input", self.live.input_status(now_wall, now)),
+                ("input", self._input_status(now_wall, now)),
             )
         ]
         self.pub_diag.publish(
@@ -240,6 +318,21 @@ class FlycastNode(Node):
             self.get_logger().info(statuses[0].message)
             self.last_status = statuses[0].message
         self.live.new_window(now_wall)
+        self.input_window = dict.fromkeys(self.input_window, 0)
+
+    def _input_status(self, now_wall: float, now: float) -> tuple[bytes, str, dict[str, Any]]:
+        """LiveCast's input status with the node's own counts (module docstring); WARN while
+        samples are shed or input is left queued, unless LiveCast already warns."""
+        level, msg, values = self.live.input_status(now_wall, now)
+        values.update(self.input_counts, shed=sum(sh.shed for sh in self.shedders.values()))
+        w = self.input_window
+        if level == OK and (w["shed"] or w["input_left_queued"]):
+            level = WARN
+            msg = (
+                f"input flood: shed {w['shed']} samples (stamped < {1e3 * MIN_SPACING:g} ms"
+                f" apart), input left queued {w['input_left_queued']} times"
+            )
+        return level, msg, values
 
     def destroy_node(self) -> None:
         """Flush and close the rerun recording (complete and readable after this), then
