@@ -247,15 +247,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     """Steps 1-4 of the module docstring; returns the numbers."""
-    from main_job import JobError, executable, stop
-    from soak import load_average
+    from main_job import JobError, stop
+    from soak import load_average, node_command
 
     deadline = time.monotonic() + args.timeout
-    node_cmd = [
-        str(executable("flycast_node")), "--ros-args", "--params-file", str(args.params),
-        "-p", "rerun_sink:=none", "-p", "diagnostics_period:=1.0",
-        *[x for value in args.set for x in ("-p", value)],
-    ]  # fmt: skip
+    node_cmd = node_command(args.params, ["rerun_sink:=none", "diagnostics_period:=1.0", *args.set])
     flood_cmd = [
         sys.executable, str(Path(__file__).resolve()), "--flood", "--rate", str(args.rate),
         "--seconds", str(args.seconds), "--burst", str(args.burst), "--timeout", "30",
@@ -437,6 +433,7 @@ def main(argv: list[str] | None = None) -> int:
         return flood(args.rate, args.seconds, args.burst, args.timeout)
     import _common  # one core for numpy, also in the node (set before numpy is imported)
     from main_job import JobError, isolate
+    from soak import finish
 
     log_dir = isolate(args.domain_id)
     work = Path(tempfile.mkdtemp(prefix="flycast_flood_"))
@@ -457,16 +454,9 @@ def main(argv: list[str] | None = None) -> int:
         _common.write("flood.md", title, report)
     else:
         args.out.write_text(f"# {title}\n\n{report}")
-    if args.json is not None:
-        args.json.write_text(json.dumps(s, indent=2) + "\n")
-    if s["node_exit_status"] != 0 or s["node_traceback"] or not any(s["flood_rates"]):
-        print(f"flood: FAILED: the node did not run cleanly (logs in {work})", file=sys.stderr)
-        return 1
-    import shutil
-
-    shutil.rmtree(work, ignore_errors=True)
-    shutil.rmtree(log_dir, ignore_errors=True)
-    return 0
+    clean = s["node_exit_status"] == 0 and not s["node_traceback"] and any(s["flood_rates"])
+    problems = [] if clean else ["the node did not run cleanly"]
+    return finish("flood", s, problems, args.json, work, log_dir)
 
 
 if __name__ == "__main__":

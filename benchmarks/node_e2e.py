@@ -66,7 +66,6 @@ sign of falling behind.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import re
@@ -252,10 +251,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     """Steps 1-4 of the module docstring; returns the numbers."""
     import numpy as np
-    from main_job import JobError, executable, stop
+    from main_job import JobError, stop
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import PointCloud2
-    from soak import cpu_seconds, load_average, make_listener
+    from soak import cpu_seconds, load_average, make_listener, node_command
 
     from flycast_ros.viz.rerun_log import read_recording
 
@@ -263,8 +262,7 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     rrd = work / "cast.rrd"
     sets = [f"rerun_sink:=rrd:{rrd}", f"diagnostics_period:={DIAGNOSTICS_PERIOD}", *args.set]
     settings = describe_settings(node_parameters(args.params_file, sets))
-    node_cmd = [str(executable("flycast_node")), "--ros-args", "--params-file",
-                str(args.params_file), *[x for item in sets for x in ("-p", item)]]  # fmt: skip
+    node_cmd = node_command(args.params_file, sets)
     node_log_path, times_path = work / "node.log", work / "input_times.npz"
     node_log, drive_log = node_log_path.open("w"), (work / "driver.log").open("w")
     listener = make_listener(args.domain_id)
@@ -540,9 +538,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     if args.drive is not None:
         return drive(args.bag, args.duration, args.drive, args.timeout)
-    import shutil
 
     from main_job import JobError, isolate
+    from soak import finish
 
     log_dir = isolate(args.domain_id)
     work = Path(tempfile.mkdtemp(prefix="flycast_node_e2e_"))
@@ -562,15 +560,7 @@ def main(argv: list[str] | None = None) -> int:
             f" Method and definitions: the module docstring of benchmarks/node_e2e.py.\n\n"
             f"{text}\n\nNode exit summary: `{s['node_exit_summary']}`\n",
         )  # fmt: skip
-    if args.json is not None:
-        args.json.write_text(json.dumps(s, indent=2) + "\n")
-    problems = check(s)
-    if problems:
-        print(f"node_e2e: FAILED: {'; '.join(problems)} (logs in {work})", file=sys.stderr)
-        return 1
-    shutil.rmtree(work, ignore_errors=True)
-    shutil.rmtree(log_dir, ignore_errors=True)
-    return 0
+    return finish("node_e2e", s, check(s), args.json, work, log_dir)
 
 
 if __name__ == "__main__":

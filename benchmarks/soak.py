@@ -178,6 +178,30 @@ def load_average() -> str:
         return "?"
 
 
+def node_command(params: Path, parameters: list[str]) -> list[str]:
+    """flycast_node as ``ros2 run`` would start it, with a parameters file and ``-p`` items."""
+    from main_job import executable
+
+    return [str(executable("flycast_node")), "--ros-args", "--params-file", str(params),
+            *[x for item in parameters for x in ("-p", item)]]  # fmt: skip
+
+
+def finish(name: str, s: dict[str, Any], problems: list[str], json_path: Path | None,
+           work: Path, log_dir: Path) -> int:  # fmt: skip
+    """Write the numbers as JSON if asked; on problems say so (logs kept) and return 1, else
+    remove the run's temporary folders and return 0."""
+    import shutil
+
+    if json_path is not None:
+        json_path.write_text(json.dumps(s, indent=2) + "\n")
+    if problems:
+        print(f"{name}: FAILED: {'; '.join(problems)} (logs in {work})", file=sys.stderr)
+        return 1
+    shutil.rmtree(work, ignore_errors=True)
+    shutil.rmtree(log_dir, ignore_errors=True)
+    return 0
+
+
 def make_listener(domain_id: int):
     """main_job's Listener, also counting non-finite values of the line state, the rod-tip
     force and the marker, and keeping every diagnostics period."""
@@ -262,14 +286,10 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     """Steps 1-4 of the module docstring; returns the numbers."""
     import main_job
     import numpy as np
-    from main_job import JobError, executable, stop
+    from main_job import JobError, stop
 
     deadline = time.monotonic() + args.timeout
-    node_cmd = [
-        str(executable("flycast_node")), "--ros-args", "--params-file", str(args.params),
-        "-p", "rerun_sink:=none", "-p", "diagnostics_period:=1.0",
-        *[x for value in args.set for x in ("-p", value)],
-    ]  # fmt: skip
+    node_cmd = node_command(args.params, ["rerun_sink:=none", "diagnostics_period:=1.0", *args.set])
     node_log_path, drive_log_path = work / "node.log", work / "driver.log"
     node_log, drive_log = node_log_path.open("w"), drive_log_path.open("w")
     listener = make_listener(args.domain_id)
@@ -495,16 +515,7 @@ def main(argv: list[str] | None = None) -> int:
             + "".join(f"\nNode error: `{ln}`\n" for ln in s["node_error_lines"])
         )
         print(f"written: {args.out}")
-    if args.json is not None:
-        args.json.write_text(json.dumps(s, indent=2) + "\n")
-    if problems:
-        print(f"soak: FAILED: {'; '.join(problems)} (logs in {work})", file=sys.stderr)
-        return 1
-    import shutil
-
-    shutil.rmtree(work, ignore_errors=True)
-    shutil.rmtree(log_dir, ignore_errors=True)
-    return 0
+    return finish("soak", s, problems, args.json, work, log_dir)
 
 
 if __name__ == "__main__":
