@@ -22,8 +22,9 @@ from test_ros_helpers import ros_context, spin_until
 from test_ros_node import T0, cleanup, make, stamp, stream
 
 from flycast_ros.core.simulation import SolverFailure
+from flycast_ros.live.tip_input import Shedder
 from flycast_ros.ros import messages
-from flycast_ros.ros.drain import Shedder, decode_stamped_vector
+from flycast_ros.ros.drain import decode_stamped_vector
 
 
 def record_samples(node) -> list[tuple[float, float, float]]:

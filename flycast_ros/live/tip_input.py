@@ -13,6 +13,7 @@ without DDS and reused by the bag tools.
 * :class:`AxisMap` maps a 3-D vector of the input message's frame into the cast plane
   and back (the axis mapping is a node parameter).
 * :func:`finite_difference_velocity` is the same differentiation for whole arrays (CSV).
+* :class:`Shedder` is the flood rule: at most one sample per ``MIN_SPACING`` s of stamps.
 """
 
 from __future__ import annotations
@@ -305,3 +306,31 @@ class AxisMap:
         out[:, fi] = fs * fwd
         out[:, ui] = us * up
         return out
+
+
+MIN_SPACING = 0.25e-3
+"""s; a sample stamped less than this after the last kept one is shed: 4 kHz of input at
+most is used (the core's finest steps are 0.2 ms; rod-tip motion has no content near 2 kHz),
+and 2 kHz sources keep every sample even with 50 % jitter (500 Hz is 2 ms apart)."""
+
+
+class Shedder:
+    """Sheds samples stamped less than ``spacing`` s after the last kept one (counted in
+    ``shed``). Any other sample is kept and its stamp becomes the last kept one, so that
+    out-of-order and jumping-back stamps reach the input rules (which count them), as do
+    zero stamps (stamped on receipt by the input rules, so not compared here)."""
+
+    def __init__(self, spacing: float = MIN_SPACING) -> None:
+        self.spacing = spacing
+        self.last = -math.inf
+        self.shed = 0
+
+    def keep(self, stamp: float) -> bool:
+        """True when the sample stamped ``stamp`` (s) is to be used."""
+        if stamp == 0.0:
+            return True
+        if 0.0 < stamp - self.last < self.spacing:
+            self.shed += 1
+            return False
+        self.last = stamp
+        return True

@@ -13,14 +13,13 @@ and take the time of the stepping and publishing. So:
 * :func:`decode_stamped_vector` reads only what the node uses of a TwistStamped or
   PoseStamped (header stamp, frame id, the first vector: twist.linear, pose.position), about
   2 us, instead of building the whole Python message;
-* :class:`Shedder` keeps at most one sample per ``MIN_SPACING`` s of stamps, so that input
-  far faster than the simulation needs costs the taking and decoding only (about 7 us a
-  message) and not the input rules (some 15 us more).
+* the node then applies the flood rule (:class:`flycast_ros.live.tip_input.Shedder`) before
+  the input rules, so that input far faster than the simulation needs costs the taking and
+  decoding only (about 7 us a message) and not the input rules (some 15 us more).
 """
 
 from __future__ import annotations
 
-import math
 import struct
 import time
 from collections.abc import Callable, Iterable
@@ -34,11 +33,6 @@ _HEADER = {b"\x00\x01": struct.Struct("<iII"), b"\x00\x00": struct.Struct(">iII"
 """sec, nanosec, frame_id length, by CDR (XCDR1) encapsulation: little-, big-endian."""
 
 _VECTOR = {b"\x00\x01": struct.Struct("<3d"), b"\x00\x00": struct.Struct(">3d")}
-
-MIN_SPACING = 0.25e-3
-"""s; a sample stamped less than this after the last kept one is shed: 4 kHz of input at
-most is used (the core's finest steps are 0.2 ms; rod-tip motion has no content near 2 kHz),
-and 2 kHz sources keep every sample even with 50 % jitter (500 Hz is 2 ms apart)."""
 
 StampedVector = tuple[float, str, tuple[float, float, float]]
 """Header stamp (s), header frame id, the message's first 3-vector (x, y, z)."""
@@ -56,28 +50,6 @@ class TakenByTick(CallbackGroup):
 
     def ending_execution(self, entity: Any) -> None:
         pass
-
-
-class Shedder:
-    """Sheds samples stamped less than ``spacing`` s after the last kept one (counted in
-    ``shed``). Any other sample is kept and its stamp becomes the last kept one, so that
-    out-of-order and jumping-back stamps reach the input rules (which count them), as do
-    zero stamps (stamped on receipt by the input rules, so not compared here)."""
-
-    def __init__(self, spacing: float = MIN_SPACING) -> None:
-        self.spacing = spacing
-        self.last = -math.inf
-        self.shed = 0
-
-    def keep(self, stamp: float) -> bool:
-        """True when the sample stamped ``stamp`` (s) is to be used."""
-        if stamp == 0.0:
-            return True
-        if 0.0 < stamp - self.last < self.spacing:
-            self.shed += 1
-            return False
-        self.last = stamp
-        return True
 
 
 def take_queued(subscriptions: Iterable[Subscription], limit: int, deadline: float) -> bool:

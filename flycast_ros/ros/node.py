@@ -86,10 +86,9 @@ from visualization_msgs.msg import Marker
 
 from flycast_ros.config.scenario import Scenario, build_simulator
 from flycast_ros.live.cast import OK, WARN, LiveCast, Output, warmed_up
+from flycast_ros.live.tip_input import MIN_SPACING, Shedder
 from flycast_ros.ros import messages
 from flycast_ros.ros.drain import (
-    MIN_SPACING,
-    Shedder,
     StampedVector,
     TakenByTick,
     decode_stamped_vector,
