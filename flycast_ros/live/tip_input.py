@@ -264,11 +264,19 @@ class AxisMap:
 
     forward: str = "+x"
     up: str = "+z"
+    _fwd: tuple[int, float] = field(init=False, repr=False, compare=False)
+    _up: tuple[int, float] = field(init=False, repr=False, compare=False)
+    out_of_plane_axis: int = field(init=False, repr=False, compare=False)
+    """Index (0, 1, 2 for x, y, z) of the frame axis normal to the cast plane."""
 
     def __post_init__(self) -> None:
         f, u = self._parse(self.forward, "forward"), self._parse(self.up, "up")
         if f[0] == u[0]:
             raise ValueError(f"forward ({self.forward}) and up ({self.up}) must be different axes")
+        # parsed once: to_plane runs for every input sample
+        object.__setattr__(self, "_fwd", f)
+        object.__setattr__(self, "_up", u)
+        object.__setattr__(self, "out_of_plane_axis", 3 - f[0] - u[0])
 
     @staticmethod
     def _parse(name: str, what: str) -> tuple[int, float]:
@@ -278,19 +286,6 @@ class AxisMap:
         if axis not in _AXES or len(s) - len(axis) > 1:
             raise ValueError(f"{what} axis must be one of +x, -x, +y, -y, +z, -z; got {name!r}")
         return _AXES[axis], sign
-
-    @property
-    def _fwd(self) -> tuple[int, float]:
-        return self._parse(self.forward, "forward")
-
-    @property
-    def _up(self) -> tuple[int, float]:
-        return self._parse(self.up, "up")
-
-    @property
-    def out_of_plane_axis(self) -> int:
-        """Index (0, 1, 2 for x, y, z) of the frame axis normal to the cast plane."""
-        return 3 - self._fwd[0] - self._up[0]
 
     def to_plane(self, vec: tuple[float, float, float]) -> tuple[float, float, float]:
         """Frame vector (x, y, z) -> (forward, up, out-of-plane) components."""
