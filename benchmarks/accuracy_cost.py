@@ -68,6 +68,8 @@ CANDIDATES = (
     + [{"solver.ds": ds, **_BDF2, "schedule.type": "fixed", "schedule.dt": 2e-4}
        for ds in (0.01, 0.005, 0.0033)]
     + [{"solver.ds": 0.0033, **_BDF2, "schedule.type": "fixed", "schedule.dt": 1e-4}]
+    + [{"solver.ds": ds, **_BDF2, "schedule.type": "fixed", "schedule.dt": 2e-4,
+        "solver.method": "banded"} for ds in (0.01, 0.0033)]  # the other Newton solver
 )  # fmt: skip
 QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}, {"solver.ds": 0.01, **_NEWMARK, **_ADAPTIVE}]
 SOLVER_CHECK = {"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}  # run with each of SOLVERS
