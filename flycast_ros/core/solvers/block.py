@@ -36,8 +36,9 @@ _TIP = 3  # rod-tip conditions, and rows carried from block to block
 def _factorise(J, h, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - compiled
     """LU factors of the step's Jacobian: J [nn, 6, 6] dF/dy per node, h = ds (m),
     C0 and Cl [3, 6] the end conditions' Jacobians. Writes W [nn-1, 9, 12] (multipliers
-    below, U and the coupling to the next node above), piv [nn-1, 6], final [6, 6] and
-    final_piv [6]. Returns 0, or j + 1 if the elimination met a zero pivot at node j."""
+    below, U with its diagonal stored inverted and the coupling to the next node above),
+    piv [nn-1, 6], final [6, 6] (likewise) and final_piv [6]. Returns 0, or j + 1 if the
+    elimination met a zero pivot at node j."""
     nn = J.shape[0]
     for j in range(nn - 1):
         w = W[j]
@@ -62,12 +63,14 @@ def _factorise(J, h, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - co
             if p != k:
                 for m in range(k, 2 * _N):
                     w[k, m], w[p, m] = w[p, m], w[k, m]
+            inv = 1.0 / w[k, k]
             for i in range(k + 1, _TIP + _N):
-                f = w[i, k] / w[k, k]
+                f = w[i, k] * inv
                 w[i, k] = f
                 if f != 0.0:
                     for m in range(k + 1, 2 * _N):
                         w[i, m] -= f * w[k, m]
+            w[k, k] = inv  # stored inverted: the solves multiply
     final[:_TIP] = W[nn - 2, _N:, _N:]
     final[_TIP:] = Cl
     for k in range(_N):
@@ -81,11 +84,13 @@ def _factorise(J, h, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - co
         if p != k:
             for m in range(k, _N):
                 final[k, m], final[p, m] = final[p, m], final[k, m]
+        inv = 1.0 / final[k, k]
         for i in range(k + 1, _N):
-            f = final[i, k] / final[k, k]
+            f = final[i, k] * inv
             final[i, k] = f
             for m in range(k + 1, _N):
                 final[i, m] -= f * final[k, m]
+        final[k, k] = inv
     return 0
 
 
@@ -128,7 +133,7 @@ def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cov
         acc = last[k]
         for m in range(k + 1, _N):
             acc -= final[k, m] * z[nn - 1, m]
-        z[nn - 1, k] = acc / final[k, k]
+        z[nn - 1, k] = acc * final[k, k]  # the inverted diagonal
     for j in range(nn - 2, -1, -1):
         w = W[j]
         for k in range(_N - 1, -1, -1):
@@ -137,7 +142,7 @@ def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cov
                 acc -= w[k, _N + m] * z[j + 1, m]
             for m in range(k + 1, _N):
                 acc -= w[k, m] * z[j, m]
-            z[j, k] = acc / w[k, k]
+            z[j, k] = acc * w[k, k]
 
 
 class _Workspace:

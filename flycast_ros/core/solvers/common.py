@@ -94,6 +94,23 @@ def interval_residual(model: LineModel, y: np.ndarray, td: TimeDerivatives, jaco
     return R, -eye - 0.5 * h * J[:-1], eye - 0.5 * h * J[1:]
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _apply_update(y, dy, max_theta_step, floors, y_new):  # pragma: no cover - compiled
+    """y_new = y - dy [nn, 6], dy scaled down so that no node turns by more than
+    ``max_theta_step`` (rad); returns the largest turn of dy (rad, before scaling) and the
+    relative change (66) of y_new from y (NaN or inf when dy is not finite)."""
+    turn = 0.0
+    for j in range(y.shape[0]):
+        a = abs(dy[j, THETA])
+        if not a <= turn:
+            turn = a
+    scale = max_theta_step / turn if turn > max_theta_step else 1.0
+    for j in range(y.shape[0]):
+        for p in range(y.shape[1]):
+            y_new[j, p] = y[j, p] - scale * dy[j, p]
+    return turn, relative_change(y_new, y, floors)
+
+
 def _chord_too_slow(change: float, rate: float, target: float) -> bool:
     """Whether to factorise again rather than go on with the old factors: the contraction
     ``rate`` is at least :data:`CHORD_RATE`, or more than :data:`CHORD_MAX_AHEAD` further
@@ -143,15 +160,12 @@ def newton_iterate(
                 return SolveResult(y, False, iteration, np.inf, {"reason": "singular"},
                                    factorizations)  # fmt: skip
             current = reuse_factors
-        dy = update(y, fresh)
-        if not np.isfinite(dy).all():
+        y_new = np.empty_like(y)
+        turn, new_change = _apply_update(y, update(y, fresh), max_theta_step, floors, y_new)
+        if not np.isfinite(new_change):
             return SolveResult(y, False, iteration, np.inf, {"reason": "non-finite"},
                                factorizations)  # fmt: skip
-        turn = np.max(np.abs(dy[:, THETA]))
-        if turn > max_theta_step:
-            dy = dy * (max_theta_step / turn)
-        y_new = y - dy
-        last_change, change = change, relative_change(y_new, y, floors)
+        last_change, change = change, new_change
         y = y_new
         rate = change / last_change if np.isfinite(last_change) else np.nan  # nan: unknown
         if change < tol and turn <= max_theta_step:
