@@ -247,7 +247,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     """Steps 1-4 of the module docstring; returns the numbers."""
-    from main_job import JobError, stop
+    from main_job import JobError, stop_all
     from soak import load_average, node_command
 
     deadline = time.monotonic() + args.timeout
@@ -293,12 +293,7 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
         listener.spin_until(lambda: measure(end), deadline, "the end of the run")
         loads.append(load_average())
     finally:
-        node_status = stop(node)
-        if child is not None:
-            stop(child)
-        listener.close()
-        node_log.close()
-        flood_log.close()
+        node_status = stop_all(node, child, listener, node_log, flood_log)
     log_text = node_log_path.read_text(errors="replace")
     s = summarise(args, sent, listener, sampler, times["quiet_start"])
     # "Exception ignored in ... __del__": a SIGINT that landed inside rclpy's Task.__init__

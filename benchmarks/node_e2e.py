@@ -251,7 +251,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     """Steps 1-4 of the module docstring; returns the numbers."""
     import numpy as np
-    from main_job import JobError, stop
+    from main_job import JobError, stop_all
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import PointCloud2
     from soak import cpu_seconds, load_average, make_listener, node_command
@@ -309,12 +309,7 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
             raise JobError("flycast_node is gone before it was stopped")
         loads.append(load_average())
     finally:
-        node_status = stop(node)
-        if driver is not None:
-            stop(driver)
-        listener.close()
-        node_log.close()
-        drive_log.close()
+        node_status = stop_all(node, driver, listener, node_log, drive_log)
     try:
         frames = len(read_recording(rrd).get("cast/line", {}).get("sim_time", []))
         recording_error = ""

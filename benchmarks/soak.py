@@ -286,7 +286,7 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     """Steps 1-4 of the module docstring; returns the numbers."""
     import main_job
     import numpy as np
-    from main_job import JobError, stop
+    from main_job import JobError, stop_all
 
     deadline = time.monotonic() + args.timeout
     node_cmd = node_command(args.params, ["rerun_sink:=none", "diagnostics_period:=1.0", *args.set])
@@ -338,12 +338,7 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
         if input_wall is None:
             raise JobError("the node's diagnostics never counted any input")
     finally:
-        node_status = stop(node)
-        if driver is not None:
-            stop(driver)
-        listener.close()
-        node_log.close()
-        drive_log.close()
+        node_status = stop_all(node, driver, listener, node_log, drive_log)
     log_text = node_log_path.read_text(errors="replace")
     s = summarise(args, plan, sent, listener, node_status, log_text,
                   rss_start, rss_end, rss, input_wall, driver_end)  # fmt: skip

@@ -43,7 +43,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_BAG = REPO / "bags" / "benchmark"
@@ -104,6 +104,19 @@ def stop(proc: subprocess.Popen, timeout: float = 5.0) -> int:
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
     return proc.wait()
+
+
+def stop_all(node: subprocess.Popen, helper: subprocess.Popen | None, listener: Any,
+             *logs: IO) -> int:  # fmt: skip
+    """Stop the node and the helper process (player, driver), close the listener and the log
+    files; the node's exit status."""
+    status = stop(node)
+    if helper is not None:
+        stop(helper)
+    listener.close()
+    for log in logs:
+        log.close()
+    return status
 
 
 class Listener:
@@ -221,12 +234,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         sim, inp = listener.diagnostics["simulation"], listener.diagnostics["input"]
         final_wall = listener.diagnostics_wall
     finally:
-        node_status = stop(node)
-        if play is not None:
-            stop(play)
-        listener.close()
-        node_log.close()
-        play_log.close()
+        node_status = stop_all(node, play, listener, node_log, play_log)
     if node_status != 0:
         raise JobError(f"flycast_node exited with status {node_status} when stopped")
     recording = read_recording(rrd)
