@@ -70,18 +70,14 @@ def flood(rate: float, seconds: float, burst: int, wait: float) -> int:
     import rclpy
     from geometry_msgs.msg import TwistStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from soak import wait_for_subscriber
 
     rclpy.init()
     node = rclpy.create_node("flycast_flood")
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
     pub = node.create_publisher(TwistStamped, "/rod_tip/twist", qos)
-    deadline = time.monotonic() + wait
-    while pub.get_subscription_count() == 0:
-        if time.monotonic() > deadline:
-            print("flood: the node did not subscribe", file=sys.stderr, flush=True)
-            return 1
-        time.sleep(0.01)
-    time.sleep(0.25)  # discovery settles both ways
+    if not wait_for_subscriber(pub, wait, "flood"):
+        return 1
     msg = TwistStamped()
     msg.header.frame_id = "world"
 

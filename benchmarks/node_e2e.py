@@ -165,6 +165,7 @@ def drive(bag_path: Path, duration: float | None, out: Path, wait: float) -> int
     from geometry_msgs.msg import TwistStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
+    from soak import wait_for_subscriber
 
     from flycast_ros.ros.play import SETTLE, PlayError, load_bag
 
@@ -185,13 +186,8 @@ def drive(bag_path: Path, duration: float | None, out: Path, wait: float) -> int
         pub = node.create_publisher(  # flycast_play's QoS
             TwistStamped, TOPIC, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         )
-        deadline = time.monotonic() + wait
-        while pub.get_subscription_count() == 0:
-            if time.monotonic() > deadline:
-                print("driver: the node did not subscribe", file=sys.stderr, flush=True)
-                return 1
-            time.sleep(0.01)
-        time.sleep(SETTLE)  # discovery settles on the node's side too
+        if not wait_for_subscriber(pub, wait, "driver", SETTLE):
+            return 1
         wall0 = time.monotonic()
         due = wall0 + np.array([(ts - t0) * 1e-9 for ts, _, _ in records])
         sent = np.empty(len(records))

@@ -107,6 +107,19 @@ def make_plan(seconds: float, seed: int) -> dict[str, Any]:
     }  # fmt: skip
 
 
+def wait_for_subscriber(pub: Any, wait: float, who: str, settle: float = 0.25) -> bool:
+    """Wait up to ``wait`` s for the node to subscribe to ``pub``, then ``settle`` s more for
+    discovery to settle both ways; False (said on stderr) if it never subscribed."""
+    deadline = time.monotonic() + wait
+    while pub.get_subscription_count() == 0:
+        if time.monotonic() > deadline:
+            print(f"{who}: the node did not subscribe", file=sys.stderr, flush=True)
+            return False
+        time.sleep(0.01)
+    time.sleep(settle)
+    return True
+
+
 def drive(plan_path: Path, wait: float) -> int:
     """The driver child: publish the plan in real time, print a JSON line of counts."""
     import numpy as np
@@ -120,13 +133,8 @@ def drive(plan_path: Path, wait: float) -> int:
     node = rclpy.create_node("flycast_soak_driver")
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
     pub = node.create_publisher(TwistStamped, "/rod_tip/twist", qos)
-    deadline = time.monotonic() + wait
-    while pub.get_subscription_count() == 0:
-        if time.monotonic() > deadline:
-            print("driver: the node did not subscribe", file=sys.stderr, flush=True)
-            return 1
-        time.sleep(0.01)
-    time.sleep(0.25)  # discovery settles both ways
+    if not wait_for_subscriber(pub, wait, "driver"):
+        return 1
     msg = TwistStamped()
     msg.header.frame_id = "world"
     wall0, k, n, late = time.monotonic(), 0, stamp.size, 0.0
