@@ -3,8 +3,10 @@ private rclpy Context on a private domain id (see test_ros_helpers)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -115,47 +117,54 @@ def cleanup(node, rig, ex) -> None:
     rig.node.destroy_node()
 
 
-def test_twist_produces_line_outputs() -> None:
+@contextlib.contextmanager
+def running(**params: object) -> Iterator[tuple[FlycastNode, Rig, SingleThreadedExecutor]]:
+    """:func:`make` in a ROS context of its own, cleaned up on the way out."""
     with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
+        node, rig, ex = make(ctx, **params)
         try:
-            nn = node.live.snapshot.s.size
-            speed = 2.0
-            t_last = stream(ex, rig, T0, T0 + 0.4, lambda t: (speed, 0.0))
-            dt = node.scenario.get("schedule.dt")  # the node takes whole steps only
-            assert spin_until(ex, lambda: node.live.sim.time >= 0.4 - dt - 1e-6, 5.0)
-            assert spin_until(
-                ex,
-                lambda: any(to_sec(s.header.stamp) >= t_last - dt - 1e-6 for s in rig.states),
-                5.0,
-            )
-            moving = [s for s in rig.states if T0 + 0.05 < to_sec(s.header.stamp) < T0 + 10]
-            assert moving, "no state published after the input started"
-            for msg in rig.states + rig.markers + rig.forces:
-                assert msg.header.frame_id == "cast"
-            for msg in rig.states:
-                arr = messages.cloud_to_array(msg)
-                assert arr.size == nn and msg.width == nn
-                for name in messages.STATE_FIELDS:
-                    assert np.all(np.isfinite(arr[name])), name
-            for m in rig.markers:
-                assert len(m.points) == nn and len(m.colors) == nn
-                assert all(math.isfinite(p.x) and math.isfinite(p.z) for p in m.points)
-            for f in rig.forces:
-                assert all(math.isfinite(v) for v in (f.wrench.force.x, f.wrench.force.z))
-            # the three outputs of one tick share their stamp
-            state_stamps = {to_sec(s.header.stamp) for s in rig.states}
-            assert {to_sec(m.header.stamp) for m in rig.markers} & state_stamps
-            assert {to_sec(f.header.stamp) for f in rig.forces} & state_stamps
-            # the rod tip (node 0) moved with the input: x = speed * (stamp - first stamp)
-            for msg in moving:
-                arr = messages.cloud_to_array(msg)
-                expected = speed * (to_sec(msg.header.stamp) - T0)
-                assert arr["x"][0] == pytest.approx(expected, abs=0.02)
-                assert abs(arr["z"][0]) < 1e-3
-            assert np.all(messages.cloud_to_array(moving[-1])["y"] == 0.0)
+            yield node, rig, ex
         finally:
             cleanup(node, rig, ex)
+
+
+def test_twist_produces_line_outputs() -> None:
+    with running() as (node, rig, ex):
+        nn = node.live.snapshot.s.size
+        speed = 2.0
+        t_last = stream(ex, rig, T0, T0 + 0.4, lambda t: (speed, 0.0))
+        dt = node.scenario.get("schedule.dt")  # the node takes whole steps only
+        assert spin_until(ex, lambda: node.live.sim.time >= 0.4 - dt - 1e-6, 5.0)
+        assert spin_until(
+            ex,
+            lambda: any(to_sec(s.header.stamp) >= t_last - dt - 1e-6 for s in rig.states),
+            5.0,
+        )
+        moving = [s for s in rig.states if T0 + 0.05 < to_sec(s.header.stamp) < T0 + 10]
+        assert moving, "no state published after the input started"
+        for msg in rig.states + rig.markers + rig.forces:
+            assert msg.header.frame_id == "cast"
+        for msg in rig.states:
+            arr = messages.cloud_to_array(msg)
+            assert arr.size == nn and msg.width == nn
+            for name in messages.STATE_FIELDS:
+                assert np.all(np.isfinite(arr[name])), name
+        for m in rig.markers:
+            assert len(m.points) == nn and len(m.colors) == nn
+            assert all(math.isfinite(p.x) and math.isfinite(p.z) for p in m.points)
+        for f in rig.forces:
+            assert all(math.isfinite(v) for v in (f.wrench.force.x, f.wrench.force.z))
+        # the three outputs of one tick share their stamp
+        state_stamps = {to_sec(s.header.stamp) for s in rig.states}
+        assert {to_sec(m.header.stamp) for m in rig.markers} & state_stamps
+        assert {to_sec(f.header.stamp) for f in rig.forces} & state_stamps
+        # the rod tip (node 0) moved with the input: x = speed * (stamp - first stamp)
+        for msg in moving:
+            arr = messages.cloud_to_array(msg)
+            expected = speed * (to_sec(msg.header.stamp) - T0)
+            assert arr["x"][0] == pytest.approx(expected, abs=0.02)
+            assert abs(arr["z"][0]) < 1e-3
+        assert np.all(messages.cloud_to_array(moving[-1])["y"] == 0.0)
 
 
 def test_reliable_publisher_is_matched() -> None:
@@ -175,35 +184,29 @@ def test_reliable_publisher_is_matched() -> None:
 
 
 def test_line_rests_before_input_and_reset_service_lays_it_out() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            assert spin_until(ex, lambda: len(rig.states) >= 3, 5.0)
-            rest = messages.cloud_to_array(rig.states[-1])
-            assert node.live.sim.time == 0.0  # not stepped before the first input
-            np.testing.assert_allclose(rest["x"], -rest["s"], atol=1e-5)  # laid out behind
-            np.testing.assert_allclose(rest["z"], 0.0, atol=1e-6)
+    with running() as (node, rig, ex):
+        assert spin_until(ex, lambda: len(rig.states) >= 3, 5.0)
+        rest = messages.cloud_to_array(rig.states[-1])
+        assert node.live.sim.time == 0.0  # not stepped before the first input
+        np.testing.assert_allclose(rest["x"], -rest["s"], atol=1e-5)  # laid out behind
+        np.testing.assert_allclose(rest["z"], 0.0, atol=1e-6)
 
-            t_last = stream(ex, rig, T0, T0 + 0.3, lambda t: (3.0, 1.0))
-            assert spin_until(ex, lambda: node.live.buffer.newest_stamp == t_last, 5.0)
-            # the rod tip (3 m/s for 0.3 s) carries the line's end forward past 0.5 m
-            assert spin_until(
-                ex, lambda: messages.cloud_to_array(rig.states[-1])["x"][0] > 0.5, 10.0
-            )
+        t_last = stream(ex, rig, T0, T0 + 0.3, lambda t: (3.0, 1.0))
+        assert spin_until(ex, lambda: node.live.buffer.newest_stamp == t_last, 5.0)
+        # the rod tip (3 m/s for 0.3 s) carries the line's end forward past 0.5 m
+        assert spin_until(ex, lambda: messages.cloud_to_array(rig.states[-1])["x"][0] > 0.5, 10.0)
 
-            client = rig.node.create_client(Trigger, "flycast_node/reset")
-            assert spin_until(ex, client.service_is_ready, 5.0)
-            future = client.call_async(Trigger.Request())
-            assert spin_until(ex, future.done, 5.0)
-            assert future.result().success
-            assert node.live.sim.time == 0.0 and not node.live.anchored
-            # after the reset, states are stamped with the node's clock again (not T0 + ...)
-            assert spin_until(ex, lambda: to_sec(rig.states[-1].header.stamp) > T0 + 1e6, 5.0)
-            after = messages.cloud_to_array(rig.states[-1])
-            np.testing.assert_allclose(after["x"], rest["x"], atol=1e-6)
-            np.testing.assert_allclose(after["z"], rest["z"], atol=1e-6)
-        finally:
-            cleanup(node, rig, ex)
+        client = rig.node.create_client(Trigger, "flycast_node/reset")
+        assert spin_until(ex, client.service_is_ready, 5.0)
+        future = client.call_async(Trigger.Request())
+        assert spin_until(ex, future.done, 5.0)
+        assert future.result().success
+        assert node.live.sim.time == 0.0 and not node.live.anchored
+        # after the reset, states are stamped with the node's clock again (not T0 + ...)
+        assert spin_until(ex, lambda: to_sec(rig.states[-1].header.stamp) > T0 + 1e6, 5.0)
+        after = messages.cloud_to_array(rig.states[-1])
+        np.testing.assert_allclose(after["x"], rest["x"], atol=1e-6)
+        np.testing.assert_allclose(after["z"], rest["z"], atol=1e-6)
 
 
 def test_yaml_parameters_are_honoured(tmp_path: Path) -> None:
@@ -342,100 +345,84 @@ def test_validate_settings_rejects_unknown_and_wrong_types() -> None:
 
 
 def test_bad_input_dropped_counted_and_reported() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx, diagnostics_period=0.2)
-        try:
-            rig.twist(T0, 1.0)
-            rig.twist(T0 + 0.01, math.nan)
-            rig.twist(T0 + 0.02, 500.0)
-            rig.twist(T0 - 0.005, 1.0)  # late: older than the newest accepted
-            rig.twist(T0 + 0.03, 1.0)
-            assert spin_until(ex, lambda: node.live.counts["received"] == 5, 5.0)
-            c = node.live.buffer.counters
-            assert (c.accepted, c.non_finite, c.too_fast, c.late) == (2, 1, 1, 1)
+    with running(diagnostics_period=0.2) as (node, rig, ex):
+        rig.twist(T0, 1.0)
+        rig.twist(T0 + 0.01, math.nan)
+        rig.twist(T0 + 0.02, 500.0)
+        rig.twist(T0 - 0.005, 1.0)  # late: older than the newest accepted
+        rig.twist(T0 + 0.03, 1.0)
+        assert spin_until(ex, lambda: node.live.counts["received"] == 5, 5.0)
+        c = node.live.buffer.counters
+        assert (c.accepted, c.non_finite, c.too_fast, c.late) == (2, 1, 1, 1)
 
-            def input_status():
-                for d in reversed(rig.diags):
-                    for st in d.status:
-                        if st.name.endswith("input"):
-                            return st
-                return None
+        def input_status():
+            for d in reversed(rig.diags):
+                for st in d.status:
+                    if st.name.endswith("input"):
+                        return st
+            return None
 
-            assert spin_until(ex, lambda: input_status() is not None, 5.0)
-            st = input_status()
-            kv = {v.key: v.value for v in st.values}
-            assert st.level in (DiagnosticStatus.WARN, DiagnosticStatus.OK)
-            assert kv["non_finite"] == "1" and kv["too_fast"] == "1" and kv["late"] == "1"
-            sim = [s for s in rig.diags[-1].status if s.name.endswith("simulation")][0]
-            sim_kv = {v.key: v.value for v in sim.values}
-            for key in ("real_time_factor", "lag", "dt", "iterations"):
-                assert math.isfinite(float(sim_kv[key])), key
-            assert any(
-                s.level == DiagnosticStatus.WARN and "dropped" in s.message
-                for d in rig.diags
-                for s in d.status
-            )
-        finally:
-            cleanup(node, rig, ex)
+        assert spin_until(ex, lambda: input_status() is not None, 5.0)
+        st = input_status()
+        kv = {v.key: v.value for v in st.values}
+        assert st.level in (DiagnosticStatus.WARN, DiagnosticStatus.OK)
+        assert kv["non_finite"] == "1" and kv["too_fast"] == "1" and kv["late"] == "1"
+        sim = [s for s in rig.diags[-1].status if s.name.endswith("simulation")][0]
+        sim_kv = {v.key: v.value for v in sim.values}
+        for key in ("real_time_factor", "lag", "dt", "iterations"):
+            assert math.isfinite(float(sim_kv[key])), key
+        assert any(
+            s.level == DiagnosticStatus.WARN and "dropped" in s.message
+            for d in rig.diags
+            for s in d.status
+        )
 
 
 def test_input_gap_holds_rod_tip_and_line_keeps_moving() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx, input_timeout=0.1)
-        try:
-            stream(ex, rig, T0, T0 + 0.2, lambda t: (2.0, 0.0))
-            assert spin_until(ex, lambda: node.live.sim.time >= 0.2 - 1e-6, 5.0)
-            tip_x = node.live.snapshot.x[0]
-            t_stop = node.live.sim.time
-            # no input: the simulation follows the clock with the rod tip held still
-            assert spin_until(ex, lambda: node.live.sim.time > t_stop + 0.3, 5.0)
-            assert node.live.rod_tip.holding
-            np.testing.assert_allclose(node.live.snapshot.tip_velocity, 0.0, atol=1e-9)
-            # the tip stopped within the hold ramp: at most 2 m/s * HOLD_RAMP / 2 further
-            assert tip_x <= node.live.snapshot.x[0] <= tip_x + 0.06
-            level, msg, _ = node.live.simulation_status(time.monotonic())
-            assert level == DiagnosticStatus.WARN and "held" in msg
-            # input resumes (stamps continue on the input clock): back to following it
-            # the input clock ran on
-            t_resume = node.live.sim.time + node.live.rod_tip.offset + 0.05
-            stream(ex, rig, t_resume, t_resume + 0.1, lambda t: (1.0, 0.0))
-            assert spin_until(ex, lambda: not node.live.rod_tip.holding, 2.0)
-            level, msg, _ = node.live.simulation_status(time.monotonic())
-            assert level == DiagnosticStatus.OK, msg
-        finally:
-            cleanup(node, rig, ex)
+    with running(input_timeout=0.1) as (node, rig, ex):
+        stream(ex, rig, T0, T0 + 0.2, lambda t: (2.0, 0.0))
+        assert spin_until(ex, lambda: node.live.sim.time >= 0.2 - 1e-6, 5.0)
+        tip_x = node.live.snapshot.x[0]
+        t_stop = node.live.sim.time
+        # no input: the simulation follows the clock with the rod tip held still
+        assert spin_until(ex, lambda: node.live.sim.time > t_stop + 0.3, 5.0)
+        assert node.live.rod_tip.holding
+        np.testing.assert_allclose(node.live.snapshot.tip_velocity, 0.0, atol=1e-9)
+        # the tip stopped within the hold ramp: at most 2 m/s * HOLD_RAMP / 2 further
+        assert tip_x <= node.live.snapshot.x[0] <= tip_x + 0.06
+        level, msg, _ = node.live.simulation_status(time.monotonic())
+        assert level == DiagnosticStatus.WARN and "held" in msg
+        # input resumes (stamps continue on the input clock): back to following it
+        # the input clock ran on
+        t_resume = node.live.sim.time + node.live.rod_tip.offset + 0.05
+        stream(ex, rig, t_resume, t_resume + 0.1, lambda t: (1.0, 0.0))
+        assert spin_until(ex, lambda: not node.live.rod_tip.holding, 2.0)
+        level, msg, _ = node.live.simulation_status(time.monotonic())
+        assert level == DiagnosticStatus.OK, msg
 
 
 def test_jump_back_in_stamps_resets_line() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            stream(ex, rig, T0, T0 + 0.2, lambda t: (2.0, 0.0))
-            assert spin_until(ex, lambda: node.live.sim.time > 0.15, 5.0)
-            resets = node.live.counts["resets"]
-            rig.twist(T0 - 10.0, 0.5)  # a bag restarted from its beginning
-            assert spin_until(ex, lambda: node.live.counts["resets"] == resets + 1, 5.0)
-            assert node.live.buffer.newest_stamp == pytest.approx(T0 - 10.0)
-            assert node.live.rod_tip.offset == pytest.approx(T0 - 10.0)
-            assert node.live.buffer.counters.jump_back == 1
-        finally:
-            cleanup(node, rig, ex)
+    with running() as (node, rig, ex):
+        stream(ex, rig, T0, T0 + 0.2, lambda t: (2.0, 0.0))
+        assert spin_until(ex, lambda: node.live.sim.time > 0.15, 5.0)
+        resets = node.live.counts["resets"]
+        rig.twist(T0 - 10.0, 0.5)  # a bag restarted from its beginning
+        assert spin_until(ex, lambda: node.live.counts["resets"] == resets + 1, 5.0)
+        assert node.live.buffer.newest_stamp == pytest.approx(T0 - 10.0)
+        assert node.live.rod_tip.offset == pytest.approx(T0 - 10.0)
+        assert node.live.buffer.counters.jump_back == 1
 
 
 def test_overload_skips_input_and_reports_it() -> None:
     # a tiny budget: the solver cannot keep pace, the lag must stay bounded by max_lag
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx, step_budget=0.01, max_lag=0.05, publish_rate=50.0)
-        try:
-            stream(ex, rig, T0, T0 + 0.6, lambda t: (1.0, 0.0), rate=500.0)
-            level, msg, values = node.live.simulation_status(time.monotonic())
-            assert node.live.counts["skips"] > 0 and node.live.skipped_total > 0.0
-            lag = node.live.buffer.newest_stamp - (node.live.sim.time + node.live.rod_tip.offset)
-            assert lag <= 0.05 + 0.6  # bounded: never the whole input behind
-            assert level == DiagnosticStatus.WARN and "keep pace" in msg
-            assert values["skipped_input"] > 0.0
-        finally:
-            cleanup(node, rig, ex)
+    with running(step_budget=0.01, max_lag=0.05, publish_rate=50.0) as (node, rig, ex):
+        stream(ex, rig, T0, T0 + 0.6, lambda t: (1.0, 0.0), rate=500.0)
+        level, msg, values = node.live.simulation_status(time.monotonic())
+        assert node.live.counts["skips"] > 0 and node.live.skipped_total > 0.0
+        lag = node.live.buffer.newest_stamp - (node.live.sim.time + node.live.rod_tip.offset)
+        assert lag <= 0.05 + 0.6  # bounded: never the whole input behind
+        assert level == DiagnosticStatus.WARN and "keep pace" in msg
+        assert values["skipped_input"] > 0.0
 
 
 def test_sim_time_from_clock_is_followed() -> None:
@@ -476,23 +463,19 @@ def test_sim_time_from_clock_is_followed() -> None:
 
 
 def test_line_loop_published_with_each_state() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            stream(ex, rig, T0, T0 + 0.3, lambda t: (2.0, 0.0))
-            assert spin_until(ex, lambda: len(rig.loops) > 5 and len(rig.states) > 5, 5.0)
-            assert spin_until(ex, lambda: rig.loops[-1].data[0] > T0 + 0.2, 5.0)
-            state_stamps = {round(to_sec(s.header.stamp), 6) for s in rig.states}
-            for msg in rig.loops:
-                (dim,) = msg.layout.dim
-                assert dim.label == ",".join(messages.LOOP_FIELDS) and dim.size == 7
-                assert len(msg.data) == 7 and math.isfinite(msg.data[0])
-            # every loop message carries the stamp of a published line state
-            assert {round(m.data[0], 6) for m in rig.loops} & state_stamps
-            # a 2 m line dragged forward at 2 m/s does not fold: no loop, NaN metrics
-            assert all(math.isnan(v) for v in rig.loops[-1].data[1:6])
-        finally:
-            cleanup(node, rig, ex)
+    with running() as (node, rig, ex):
+        stream(ex, rig, T0, T0 + 0.3, lambda t: (2.0, 0.0))
+        assert spin_until(ex, lambda: len(rig.loops) > 5 and len(rig.states) > 5, 5.0)
+        assert spin_until(ex, lambda: rig.loops[-1].data[0] > T0 + 0.2, 5.0)
+        state_stamps = {round(to_sec(s.header.stamp), 6) for s in rig.states}
+        for msg in rig.loops:
+            (dim,) = msg.layout.dim
+            assert dim.label == ",".join(messages.LOOP_FIELDS) and dim.size == 7
+            assert len(msg.data) == 7 and math.isfinite(msg.data[0])
+        # every loop message carries the stamp of a published line state
+        assert {round(m.data[0], 6) for m in rig.loops} & state_stamps
+        # a 2 m line dragged forward at 2 m/s does not fold: no loop, NaN metrics
+        assert all(math.isnan(v) for v in rig.loops[-1].data[1:6])
 
 
 def test_rerun_recording_at_its_rate_with_resets(tmp_path: Path) -> None:

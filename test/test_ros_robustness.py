@@ -19,7 +19,7 @@ from rcl_interfaces.srv import GetParameters
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message, serialize_message
 from test_ros_helpers import ros_context, spin_until
-from test_ros_node import T0, cleanup, make, stamp, stream
+from test_ros_node import T0, cleanup, make, running, stamp, stream
 
 from flycast_ros.core.simulation import SolverFailure
 from flycast_ros.live.tip_input import Shedder
@@ -42,17 +42,13 @@ def record_samples(node) -> list[tuple[float, float, float]]:
 
 
 def test_wrong_frame_dropped_when_input_frame_is_set() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx, input_frame_id="world")
-        try:
-            rig.twist(T0, 1.0, frame="map")
-            rig.twist(T0 + 0.01, 1.0, frame="world")
-            assert spin_until(ex, lambda: node.live.counts["received"] == 2, 5.0)
-            assert node.live.counts["wrong_frame"] == 1
-            assert node.live.buffer.counters.accepted == 1
-            assert node.live.buffer.newest_stamp == T0 + 0.01
-        finally:
-            cleanup(node, rig, ex)
+    with running(input_frame_id="world") as (node, rig, ex):
+        rig.twist(T0, 1.0, frame="map")
+        rig.twist(T0 + 0.01, 1.0, frame="world")
+        assert spin_until(ex, lambda: node.live.counts["received"] == 2, 5.0)
+        assert node.live.counts["wrong_frame"] == 1
+        assert node.live.buffer.counters.accepted == 1
+        assert node.live.buffer.newest_stamp == T0 + 0.01
 
 
 def test_out_of_plane_component_flagged_and_not_simulated() -> None:
@@ -109,103 +105,87 @@ def test_pose_input_is_differentiated() -> None:
 
 
 def test_solver_failure_resets_line_reports_error_publishes_only_finite() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            stream(ex, rig, T0, T0 + 0.1, lambda t: (1.0, 0.0))
-            assert spin_until(ex, lambda: node.live.sim.time > 0.05, 5.0)
-            real_step = node.live.sim.step
-            calls = {"n": 0}
+    with running() as (node, rig, ex):
+        stream(ex, rig, T0, T0 + 0.1, lambda t: (1.0, 0.0))
+        assert spin_until(ex, lambda: node.live.sim.time > 0.05, 5.0)
+        real_step = node.live.sim.step
+        calls = {"n": 0}
 
-            def failing_step(rod_tip, t_max=None):
-                calls["n"] += 1
-                if calls["n"] == 1:
-                    calls["newest"] = node.live.buffer.newest_stamp
-                    raise SolverFailure("injected: not converged")
-                return real_step(rod_tip, t_max)
+        def failing_step(rod_tip, t_max=None):
+            calls["n"] += 1
+            if calls["n"] == 1:
+                calls["newest"] = node.live.buffer.newest_stamp
+                raise SolverFailure("injected: not converged")
+            return real_step(rod_tip, t_max)
 
-            node.live.sim.step = failing_step
-            stream(ex, rig, T0 + 0.105, T0 + 0.3, lambda t: (1.0, 0.0))
-            assert spin_until(ex, lambda: node.live.counts["solver_failures"] == 1, 5.0)
-            level, msg, values = node.live.simulation_status(0.0)
-            assert level == DiagnosticStatus.ERROR and "injected" in msg
-            assert values["solver_failures"] == 1
-            # the line was laid out again and follows the input from the failure on
-            assert node.live.rod_tip.offset == calls["newest"]
-            assert spin_until(ex, lambda: node.live.sim.time > 0.05, 5.0)
-            for m in rig.states:
-                arr = messages.cloud_to_array(m)
-                assert all(np.all(np.isfinite(arr[f])) for f in messages.STATE_FIELDS)
-        finally:
-            cleanup(node, rig, ex)
+        node.live.sim.step = failing_step
+        stream(ex, rig, T0 + 0.105, T0 + 0.3, lambda t: (1.0, 0.0))
+        assert spin_until(ex, lambda: node.live.counts["solver_failures"] == 1, 5.0)
+        level, msg, values = node.live.simulation_status(0.0)
+        assert level == DiagnosticStatus.ERROR and "injected" in msg
+        assert values["solver_failures"] == 1
+        # the line was laid out again and follows the input from the failure on
+        assert node.live.rod_tip.offset == calls["newest"]
+        assert spin_until(ex, lambda: node.live.sim.time > 0.05, 5.0)
+        for m in rig.states:
+            arr = messages.cloud_to_array(m)
+            assert all(np.all(np.isfinite(arr[f])) for f in messages.STATE_FIELDS)
 
 
 def test_non_finite_state_is_never_published() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            stream(ex, rig, T0, T0 + 0.05, lambda t: (1.0, 0.0))
-            real_snapshot = node.live.sim.snapshot
+    with running() as (node, rig, ex):
+        stream(ex, rig, T0, T0 + 0.05, lambda t: (1.0, 0.0))
+        real_snapshot = node.live.sim.snapshot
 
-            injected = []
+        injected = []
 
-            def nan_snapshot():
-                snap = real_snapshot()
-                if not injected:  # once: the line after the reset is finite again
-                    injected.append(True)
-                    snap.tension[3] = math.nan
-                return snap
+        def nan_snapshot():
+            snap = real_snapshot()
+            if not injected:  # once: the line after the reset is finite again
+                injected.append(True)
+                snap.tension[3] = math.nan
+            return snap
 
-            node.live.sim.snapshot = nan_snapshot
-            n_before = len(rig.states)
-            stream(ex, rig, T0 + 0.055, T0 + 0.2, lambda t: (1.0, 0.0))
-            assert spin_until(ex, lambda: node.live.counts["solver_failures"] >= 1, 5.0)
-            assert spin_until(ex, lambda: len(rig.states) > n_before + 3, 5.0)
-            assert injected
-            for m in rig.states:
-                assert np.all(np.isfinite(messages.cloud_to_array(m)["tension"]))
-        finally:
-            cleanup(node, rig, ex)
+        node.live.sim.snapshot = nan_snapshot
+        n_before = len(rig.states)
+        stream(ex, rig, T0 + 0.055, T0 + 0.2, lambda t: (1.0, 0.0))
+        assert spin_until(ex, lambda: node.live.counts["solver_failures"] >= 1, 5.0)
+        assert spin_until(ex, lambda: len(rig.states) > n_before + 3, 5.0)
+        assert injected
+        for m in rig.states:
+            assert np.all(np.isfinite(messages.cloud_to_array(m)["tension"]))
 
 
 def test_burst_of_1000_messages_node_stays_responsive() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            for k in range(1000):  # 2 s of 500 Hz input, all at once
-                rig.twist(T0 + 0.002 * k, 1.0)
-            n_states = len(rig.states)
-            spin_until(ex, lambda: False, 1.0)
-            # the output keeps its rate through the burst (OUTPUT_SHARE: see the flood test)
-            assert len(rig.states) - n_states >= OUTPUT_SHARE * 60.0, len(rig.states) - n_states
-            assert spin_until(ex, lambda: node.live.counts["received"] >= 900, 10.0)
-            assert node.live.buffer.counters.dropped == 0
-            assert node.input_counts["undecodable"] == 0 and node.shedders["twist"].shed == 0
-            # overload policy: the simulation is within max_lag (plus a step) of the input
-            assert spin_until(
-                ex,
-                lambda: (
-                    node.live.buffer.newest_stamp - (node.live.sim.time + node.live.rod_tip.offset)
-                    <= node.settings.max_lag + 0.01
-                ),
-                5.0,
-            )
-        finally:
-            cleanup(node, rig, ex)
+    with running() as (node, rig, ex):
+        for k in range(1000):  # 2 s of 500 Hz input, all at once
+            rig.twist(T0 + 0.002 * k, 1.0)
+        n_states = len(rig.states)
+        spin_until(ex, lambda: False, 1.0)
+        # the output keeps its rate through the burst (OUTPUT_SHARE: see the flood test)
+        assert len(rig.states) - n_states >= OUTPUT_SHARE * 60.0, len(rig.states) - n_states
+        assert spin_until(ex, lambda: node.live.counts["received"] >= 900, 10.0)
+        assert node.live.buffer.counters.dropped == 0
+        assert node.input_counts["undecodable"] == 0 and node.shedders["twist"].shed == 0
+        # overload policy: the simulation is within max_lag (plus a step) of the input
+        assert spin_until(
+            ex,
+            lambda: (
+                node.live.buffer.newest_stamp - (node.live.sim.time + node.live.rod_tip.offset)
+                <= node.settings.max_lag + 0.01
+            ),
+            5.0,
+        )
 
 
 def test_unreadable_scenario_file_refused_at_run_time(tmp_path) -> None:
     bad = tmp_path / "broken.yaml"
     bad.write_text("line: [unclosed\n")
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            for value in (str(tmp_path / "missing.yaml"), str(bad)):
-                (res,) = node.set_parameters([Parameter("scenario_file", value=value)])
-                assert not res.successful and "scenario_file" in res.reason
-            assert node.settings.scenario_file == ""
-        finally:
-            cleanup(node, rig, ex)
+    with running() as (node, rig, ex):
+        for value in (str(tmp_path / "missing.yaml"), str(bad)):
+            (res,) = node.set_parameters([Parameter("scenario_file", value=value)])
+            assert not res.successful and "scenario_file" in res.reason
+        assert node.settings.scenario_file == ""
 
 
 def test_slow_ticks_still_see_all_input_and_skip() -> None:
@@ -275,17 +255,13 @@ def test_unstamped_input_is_stamped_at_its_receipt_not_at_the_tick() -> None:
 
 
 def test_undecodable_input_is_counted_and_dropped() -> None:
-    with ros_context() as (ctx, _):
-        node, rig, ex = make(ctx)
-        try:
-            rig.pub.publish(b"\x00\x01\x00\x00\xff\xff")  # raw bytes: a truncated TwistStamped
-            rig.twist(T0, 1.0)
-            assert spin_until(ex, lambda: node.live.counts["received"] == 1, 5.0)
-            assert node.input_counts["undecodable"] == 1
-            _, _, values = node._input_status(time.monotonic(), node._now())
-            assert values["undecodable"] == 1
-        finally:
-            cleanup(node, rig, ex)
+    with running() as (node, rig, ex):
+        rig.pub.publish(b"\x00\x01\x00\x00\xff\xff")  # raw bytes: a truncated TwistStamped
+        rig.twist(T0, 1.0)
+        assert spin_until(ex, lambda: node.live.counts["received"] == 1, 5.0)
+        assert node.input_counts["undecodable"] == 1
+        _, _, values = node._input_status(time.monotonic(), node._now())
+        assert values["undecodable"] == 1
 
 
 def _cdr(encapsulation: bytes, frame: bytes, align: int, order: str) -> bytes:
