@@ -24,8 +24,6 @@ import _common  # noqa: F401  (one core, before numpy)
 import numpy as np  # noqa: E402
 
 from flycast_ros.config.scenario import build_simulator, load_scenario  # noqa: E402
-from flycast_ros.core.model import THETA, V1, V2, to_local  # noqa: E402
-from flycast_ros.core.simulation import rep_to_paper  # noqa: E402
 
 
 def frozen_step(nn: int, at: float, solver: str):
@@ -36,14 +34,8 @@ def frozen_step(nn: int, at: float, solver: str):
     )
     sim = build_simulator(scenario)
     sim.advance_to(at, scenario.rod_tip)
-    dt = sim.schedule.propose(sim.time, scenario.rod_tip)
-    scheme = sim._step_scheme()
-    td = scheme.derivatives(sim.history, dt)
-    v_tip = rep_to_paper(np.asarray(scenario.rod_tip.velocity(sim.time + dt), dtype=float))
-    theta, vel = scheme.predict(sim.history, dt)
-    guess = sim.y.copy()
-    guess[:, THETA] = theta
-    guess[:, [V1, V2]] = to_local(theta, vel)
+    dt = sim.next_dt(scenario.rod_tip)
+    td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, dt)  # the simulator's own
     return sim, td, v_tip, guess, dt
 
 

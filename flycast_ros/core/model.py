@@ -35,12 +35,6 @@ def rotation(theta: np.ndarray) -> np.ndarray:
     return np.stack((np.stack((s, -c), -1), np.stack((c, s), -1)), -2)
 
 
-def to_local(theta: np.ndarray, vec: np.ndarray) -> np.ndarray:
-    """Local components [..., 2] of inertial vectors ``vec`` [..., 2] at angles ``theta`` [...]."""
-    s, c = np.sin(theta), np.cos(theta)
-    return np.stack((s * vec[..., 0] - c * vec[..., 1], c * vec[..., 0] + s * vec[..., 1]), -1)
-
-
 def to_inertial(theta: np.ndarray, vec: np.ndarray) -> np.ndarray:
     """Inertial components [..., 2] of local vectors ``vec`` [..., 2]: L^T vec (eq. 48)."""
     s, c = np.sin(theta), np.cos(theta)

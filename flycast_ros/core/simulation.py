@@ -200,17 +200,24 @@ class Simulator:
             reports.append(self.step(rod_tip, t_end))
         return reports
 
-    def _attempt(self, rod_tip: RodTipMotion, dt: float) -> _Attempt:
-        hist = self.history
-        td = self._step_scheme().derivatives(hist, dt)
+    def step_inputs(self, rod_tip: RodTipMotion, dt: float):
+        """What a step of ``dt`` s from the current state hands the solver, and its predictor:
+        (time rates, rod-tip velocity [2] in the paper frame, Newton's first guess [nn, 6],
+        predicted theta [nn], predicted inertial velocity [nn, 2])."""
+        scheme = self._step_scheme()
+        td = scheme.derivatives(self.history, dt)
         v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
-        theta_pred, vel_pred = self._step_scheme().predict(hist, dt)
+        theta_pred, vel_pred = scheme.predict(self.history, dt)
         # Newton's first guess: y extrapolated quadratically in time from the last three
         # levels (an O(dt^3) guess saves iterations where the Taylor predictor's O(dt^2)
         # velocity error or a stale kappa or force would cost one), theta from the scheme's
         # Taylor predictor. The predictor alone is the error estimate of the schedule.
         guess = self.y + dt * (self._y_rate + (dt + self.last_dt) * self._y_curvature)
         guess[:, THETA] = theta_pred
+        return td, v_tip, guess, theta_pred, vel_pred
+
+    def _attempt(self, rod_tip: RodTipMotion, dt: float) -> _Attempt:
+        td, v_tip, guess, theta_pred, vel_pred = self.step_inputs(rod_tip, dt)
         result = self.solver.solve(self.model, td, v_tip, guess)
         if not (result.converged and np.all(np.isfinite(result.y))):
             result.converged = False
