@@ -204,10 +204,9 @@ class Simulator:
         """What a step of ``dt`` s from the current state hands the solver, and its predictor:
         (time rates, rod-tip velocity [2] in the paper frame, Newton's first guess [nn, 6],
         predicted theta [nn], predicted inertial velocity [nn, 2])."""
-        scheme = self._step_scheme()
-        td = scheme.derivatives(self.history, dt)
+        td = self._step_scheme().derivatives(self.history, dt)
         v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
-        theta_pred, vel_pred = scheme.predict(self.history, dt)
+        theta_pred, vel_pred = self.history.predict(dt)
         # Newton's first guess: y extrapolated quadratically in time from the last three
         # levels (an O(dt^3) guess saves iterations where the Taylor predictor's O(dt^2)
         # velocity error or a stale kappa or force would cost one), theta from the scheme's

@@ -100,12 +100,11 @@ class History:
 
 
 class TimeScheme(Protocol):
-    """What the simulator needs of a time discretisation (the next level is then
-    :meth:`History.level_after` with the step's rates)."""
+    """What the simulator needs of a time discretisation: the step's rates (the next level
+    is then :meth:`History.level_after` with them; the predictor, :meth:`History.predict`,
+    is the same for every scheme)."""
 
     def derivatives(self, history: History, dt: float) -> TimeDerivatives: ...
-
-    def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 @dataclass(frozen=True)
@@ -127,10 +126,6 @@ class GeneralizedTrapezoid:
         alpha_const -= beta * history.theta_tt
         accel_const = -c * history.velocity - beta * history.acceleration
         return TimeDerivatives(c, omega_const, alpha_const, accel_const)
-
-    def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Taylor predictor (:meth:`History.predict`)."""
-        return history.predict(dt)
 
 
 @dataclass(frozen=True)
@@ -156,7 +151,3 @@ class BDF2:
         alpha_const = c * omega_const + a2 * prev.theta_t - a1 * history.theta_t
         accel_const = a2 * prev.velocity - a1 * history.velocity
         return TimeDerivatives(c, omega_const, alpha_const, accel_const)
-
-    def predict(self, history: History, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Taylor predictor (:meth:`History.predict`)."""
-        return history.predict(dt)
