@@ -95,7 +95,7 @@ def interval_residual(model: LineModel, y: np.ndarray, td: TimeDerivatives, jaco
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _apply_update(y, dy, max_theta_step, floors, y_new):  # pragma: no cover - compiled
+def apply_update(y, dy, max_theta_step, floors, y_new):  # pragma: no cover - compiled
     """y_new = y - dy [nn, 6], dy scaled down so that no node turns by more than
     ``max_theta_step`` (rad); returns the largest turn of dy (rad, before scaling) and the
     relative change (66) of y_new from y (NaN or inf when dy is not finite)."""
@@ -161,7 +161,7 @@ def newton_iterate(
                                    factorizations)  # fmt: skip
             current = reuse_factors
         y_new = np.empty_like(y)
-        turn, new_change = _apply_update(y, update(y, fresh), max_theta_step, floors, y_new)
+        turn, new_change = apply_update(y, update(y, fresh), max_theta_step, floors, y_new)
         if not np.isfinite(new_change):
             return SolveResult(y, False, iteration, np.inf, {"reason": "non-finite"},
                                factorizations)  # fmt: skip

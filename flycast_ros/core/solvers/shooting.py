@@ -70,8 +70,8 @@ from flycast_ros.core.model import F1, F2, KAPPA, N_UNKNOWNS, THETA, V1, V2, Lin
 from flycast_ros.core.solvers.common import (
     NewtonSettings,
     SolveResult,
+    apply_update,
     interval_residual,
-    relative_change,
 )
 from flycast_ros.core.time_scheme import TimeDerivatives
 
@@ -149,11 +149,8 @@ class ShootingSolver:
                 return SolveResult(y, False, iteration, np.inf, work.notes(f"singular ({err})"))
             if e is None or not np.all(np.isfinite(e)):
                 return SolveResult(y, False, iteration, np.inf, work.notes("non-finite"))
-            turn = np.max(np.abs(e[:, THETA]))
-            if turn > self.max_theta_step:
-                e *= self.max_theta_step / turn
-            y_new = y + e
-            change = relative_change(y_new, y, floors)
+            y_new = np.empty_like(y)
+            turn, change = apply_update(y, -e, self.max_theta_step, floors, y_new)
             y = y_new
             if change < self.newton.tolerance and turn <= self.max_theta_step:
                 return SolveResult(y, True, iteration, change, work.notes())
