@@ -7,8 +7,9 @@ Method
 1. Reference: the benchmark cast (msg_configs/benchmark.yaml, 1.13 s) at the finest
    settings of :data:`REFERENCE_LADDER`, with the block solver and again with the banded
    solver (their largest difference is printed: both solve the same equations). The two
-   coarser rungs of the ladder estimate the reference's own error: with second order in ds
-   and dt, the finest rung's error is about a third of its difference from the next one.
+   coarser rungs of the ladder (twice the ds, twice the dt) estimate the reference's own
+   error: with second order in ds and dt, the finest rung's error is about a third of its
+   difference from each.
 2. Candidates (:data:`CANDIDATES`, ``--quick`` a few of them): each run once, in this process,
    on one core, after the kernels are compiled; wall time of the stepping only
    (:func:`flycast_ros.core.cast.run_cast`), real-time factor = 1.13 s / wall.
@@ -20,6 +21,10 @@ Method
      tension.
    A candidate meets the accuracy target with position error <= 2 cm and tension error
    <= 5 %; the target of issue 5 is then a real-time factor >= 3 for the cheapest of them.
+   After about 1.0 s the rod-tip tension carries a chatter above 1 kHz whose size is set by
+   the time step (the scheme's damping), not converged at any dt here; a last column
+   compares 10 ms means of the tension instead (:func:`tension_means`; the reference section
+   shows how the ladder's agreement depends on the window).
 
 Runs are cached in out/accuracy_cost/ (one .npz per setting; delete to rerun); wall times
 come from the run that made the file, so a table assembled from an old cache mixes
@@ -43,15 +48,15 @@ FIG7_TIMES = (0.65, 0.69, 0.74, 0.80, 0.86, 0.94, 1.03, 1.13)
 DURATION = 1.13
 POSITION_TARGET = 0.02  # m
 TENSION_TARGET = 0.05  # of the reference's peak rod-tip tension
-CONVERGED_UNTIL = 0.95  # s: the reference ladder agrees to < 1 mm and 0.01 % up to here
+CONVERGED_UNTIL = 0.95  # s: the ladder is within 7 mm (ds), 0.6 mm (dt) of the reference to here
 CACHE = _common.ROOT / "out" / "accuracy_cost"
 
-REFERENCE_LADDER = (  # coarse to fine; the last is the reference
-    {"solver.ds": 0.005, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
-     "schedule.dt": 5e-5},
+REFERENCE_LADDER = (  # twice the ds, twice the dt, the reference
     {"solver.ds": 0.0025, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
+     "schedule.dt": 2.5e-5},
+    {"solver.ds": 0.00125, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
      "schedule.dt": 5e-5},
-    {"solver.ds": 0.0025, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
+    {"solver.ds": 0.00125, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
      "schedule.dt": 2.5e-5},
 )  # fmt: skip
 
@@ -59,19 +64,30 @@ _ADAPTIVE = {"schedule.type": "adaptive"}
 _BDF2 = {"solver.time_scheme": "bdf2"}
 _NEWMARK = {"solver.time_scheme": "newmark"}
 _TIGHT = {"schedule.theta_tolerance": 0.002, "schedule.velocity_tolerance": 0.05}
+_HS = {"solver.discretisation": "hermite_simpson"}
+
+
+def _fixed(dt: float) -> dict:
+    return {"schedule.type": "fixed", "schedule.dt": dt}
+
+
 CANDIDATES = (
-    [{"solver.ds": ds, **_NEWMARK, "schedule.type": "fixed", "schedule.dt": 0.005}
-     for ds in (0.1, 0.05)]  # the live node's class (msg_configs/node.yaml: ds 0.05)
+    [{"solver.ds": ds, **_NEWMARK, **_fixed(0.005)} for ds in (0.1, 0.05)]  # msg_configs/node.yaml
+    + [{"solver.ds": 0.05, **_HS, **_NEWMARK, **_fixed(0.005)}]
     + [{"solver.ds": ds, **_NEWMARK, **_ADAPTIVE} for ds in (0.02, 0.01)]  # benchmark.yaml
-    + [{"solver.ds": ds, **_BDF2, **_ADAPTIVE} for ds in (0.01, 0.005, 0.0033)]
-    + [{"solver.ds": ds, **_BDF2, **_ADAPTIVE, **_TIGHT} for ds in (0.005, 0.0033)]
-    + [{"solver.ds": ds, **_BDF2, "schedule.type": "fixed", "schedule.dt": 2e-4}
-       for ds in (0.01, 0.005, 0.0033)]
-    + [{"solver.ds": 0.0033, **_BDF2, "schedule.type": "fixed", "schedule.dt": 1e-4}]
-    + [{"solver.ds": ds, **_BDF2, "schedule.type": "fixed", "schedule.dt": 2e-4,
-        "solver.method": "banded"} for ds in (0.01, 0.0033)]  # the other Newton solver
+    + [{"solver.ds": 0.0033, **_BDF2, **_ADAPTIVE}, {"solver.ds": 0.0033, **_BDF2, **_ADAPTIVE,
+                                                     **_TIGHT}]
+    + [{"solver.ds": ds, **_BDF2, **_fixed(2e-4)} for ds in (0.01, 0.005, 0.0033)]
+    + [{"solver.ds": 0.0033, **_BDF2, **_fixed(1e-4)}]
+    + [{"solver.ds": 0.0033, **_BDF2, **_fixed(2e-4), "solver.method": "banded"}]
+    + [{"solver.ds": 0.05, **_HS, **_BDF2, **_fixed(dt)} for dt in (1e-3, 5e-4)]
+    + [{"solver.ds": 0.02, **_HS, **_BDF2, **_fixed(dt)} for dt in (4e-4, 1e-4)]
+    + [{"solver.ds": ds, **_HS, **_BDF2, **_fixed(2e-4)} for ds in (0.04, 0.03, 0.02, 0.01)]
+    + [{"solver.ds": 0.02, **_HS, **_BDF2, **_ADAPTIVE, **_TIGHT}]
 )  # fmt: skip
-QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}, {"solver.ds": 0.01, **_NEWMARK, **_ADAPTIVE}]
+QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE},
+         {"solver.ds": 0.04, **_HS, **_BDF2, **_fixed(2e-4)}]  # fmt: skip
+CHATTER_EXTRA = [{"solver.ds": 0.0033, **_BDF2, **_fixed(dt)} for dt in (1e-4, 2e-4)]
 SOLVER_CHECK = {"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}  # run with each of SOLVERS
 SOLVERS = ("block", "banded", "shooting")
 
@@ -93,7 +109,8 @@ def run(settings: dict, fresh: bool = False) -> dict | None:
     except SolverFailure as exc:
         print(f"  {tag(settings)}: {exc}")
         return None
-    data = result.arrays() | {"nodes": np.array(sim.model.n_nodes)}
+    nodes = sim.solver.discretisation.n_nodes(sim.model.n_nodes)  # unknowns' nodes, no midpoints
+    data = result.arrays() | {"nodes": np.array(nodes)}
     CACHE.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **data)
     print(f"  ran {tag(settings)}: {result.wall_time:.2f} s wall, {result.step_t.size} steps")
@@ -129,6 +146,29 @@ def tension_error(run_: dict, ref: dict, t_end: float = DURATION) -> float:
     return float(rms / np.max(np.abs(t_ref)))
 
 
+MEAN_WINDOW = 0.01  # s: the ladder's rungs agree to < 0.4 % in 10 ms means (1 ms: 3.8 %)
+
+
+def tension_means(run_: dict, t_end: float = DURATION, width: float = MEAN_WINDOW) -> np.ndarray:
+    """Rod-tip tension (N) averaged over consecutive windows of ``width`` s from 0 to
+    ``t_end`` (the integral of the accepted steps' piecewise-linear tension per window):
+    what a force sensor of a bandwidth of about 1 / ``width`` would read."""
+    t = np.concatenate(([0.0], run_["step_t"]))
+    tension = np.concatenate(([run_["tension"][0, 0]], run_["step_tip_tension"]))
+    impulse = np.concatenate(([0.0], np.cumsum(0.5 * np.diff(t) * (tension[1:] + tension[:-1]))))
+    edges = np.linspace(0.0, t_end, int(round(t_end / width)) + 1)
+    return np.diff(np.interp(edges, t, impulse)) / width
+
+
+def mean_tension_error(run_: dict, ref: dict, width: float = MEAN_WINDOW) -> float:
+    """RMS difference of :func:`tension_means` over the whole cast, relative to the reference's
+    peak rod-tip tension (as :func:`tension_error`)."""
+    grid = np.linspace(0.0, DURATION, int(round(DURATION / 1e-3)) + 1)
+    peak = np.max(np.abs(tip_tension(ref, grid)))
+    diff = tension_means(run_, width=width) - tension_means(ref, width=width)
+    return float(np.sqrt(np.mean(diff**2)) / peak)
+
+
 def describe(settings: dict) -> str:
     """Short human-readable settings."""
     parts = [f"ds {settings['solver.ds']}", settings.get("solver.time_scheme", "newmark")]
@@ -138,33 +178,76 @@ def describe(settings: dict) -> str:
         parts.append(f"adaptive (tolerances {settings.get('schedule.theta_tolerance', 0.02)} rad, "
                      f"{settings.get('schedule.velocity_tolerance', 0.5)} m/s)")  # fmt: skip
     parts.append(settings.get("solver.method", "block"))
+    if settings.get("solver.discretisation", "box") != "box":
+        parts.append(settings["solver.discretisation"])
     return ", ".join(parts)
 
 
-def _errors(data: dict, ref: dict) -> tuple[float, float, float, float]:
-    """(position, tension) errors over the converged span, then over the whole cast."""
+def _errors(data: dict, ref: dict) -> tuple[float, float, float, float, float]:
+    """(position, tension) errors over the converged span, then over the whole cast, then the
+    error of the tension's 1 ms means over the whole cast."""
     return (position_error(data, ref, CONVERGED_UNTIL), tension_error(data, ref, CONVERGED_UNTIL),
-            position_error(data, ref), tension_error(data, ref))  # fmt: skip
+            position_error(data, ref), tension_error(data, ref),
+            mean_tension_error(data, ref))  # fmt: skip
+
+
+CHATTER_WINDOWS = ((0.90, 0.95), (0.95, 1.0), (1.0, 1.05), (1.05, 1.13))  # s
+
+
+def chatter(run_: dict, t1: float, t2: float) -> tuple[float, float]:
+    """Mean (N) of the rod-tip tension over [t1, t2] s and the RMS (N) of what is left after
+    subtracting its 1 ms running mean (the part above about 1 kHz)."""
+    t, tension = run_["step_t"], run_["step_tip_tension"]
+    inside = (t > t1) & (t < t2)
+    x = tension[inside]
+    w = max(1, int(round(1e-3 / np.mean(run_["step_dt"][inside]))))
+    fast = (x - np.convolve(x, np.ones(w) / w, mode="same"))[w:-w]
+    return float(np.mean(x)), float(np.sqrt(np.mean(fast**2)))
+
+
+def _chatter_section(runs: list[tuple[str, dict]]) -> list[str]:
+    lines = ["", "Rod-tip tension by window: mean (N) / RMS of the part above ~1 kHz (N). The "
+             "means converge; the fast part grows as dt shrinks (the time scheme's damping sets "
+             "it), so no dt here converges the raw tension after 1.0 s:", "",
+             "| run | " + " | ".join(f"{a:.2f}-{b:.2f} s" for a, b in CHATTER_WINDOWS) + " |",
+             "|---" * (len(CHATTER_WINDOWS) + 1) + "|"]  # fmt: skip
+    for name, data in runs:
+        cells = " | ".join("{:.3f} / {:.3f}".format(*chatter(data, a, b))
+                           for a, b in CHATTER_WINDOWS)  # fmt: skip
+        lines.append(f"| {name} | {cells} |")
+    return lines
 
 
 def _reference_section(ladder: list[dict], banded_ref: dict) -> list[str]:
     ref = ladder[-1]
+    windows = (1e-3, 2e-3, 5e-3, 1e-2, 2e-2)  # s
     lines = ["## Reference", "",
              f"Reference: {describe(REFERENCE_LADDER[-1])} ({int(ref['nodes'])} nodes, "
              f"{ref['step_t'].size} steps, {float(ref['wall_time']):.0f} s wall). The same "
-             "settings with the banded solver differ from it by "
-             f"{position_error(banded_ref, ref):.1e} m and "
-             f"{100 * tension_error(banded_ref, ref):.1e} % (both solve the same equations).",
+             "settings with the banded solver (the same equations) differ from it by "
+             f"{position_error(banded_ref, ref, CONVERGED_UNTIL):.1e} m and "
+             f"{100 * tension_error(banded_ref, ref, CONVERGED_UNTIL):.1e} % up to 0.95 s, "
+             f"by {position_error(banded_ref, ref):.1e} m and "
+             f"{100 * tension_error(banded_ref, ref):.1e} % over the whole cast.",
              "", "Distance (m) of the coarser rungs from the reference, at the Figure 7 times, and "
              "RMS rod-tip tension difference (% of the reference's peak) over 0-0.95 s and "
-             "0-1.13 s:", "",
-             "| rung | " + " | ".join(f"{t:.2f} s" for t in FIG7_TIMES) + " | tension 0-0.95 s "
-             "| tension 0-1.13 s |", "|---" * (len(FIG7_TIMES) + 3) + "|"]  # fmt: skip
+             f"0-1.13 s, and of the tension's {1e3 * MEAN_WINDOW:.0f} ms means over 0-1.13 s:",
+             "", "| rung | " + " | ".join(f"{t:.2f} s" for t in FIG7_TIMES) + " | tension 0-0.95 s "
+             f"| tension 0-1.13 s | {1e3 * MEAN_WINDOW:.0f} ms means 0-1.13 s |",
+             "|---" * (len(FIG7_TIMES) + 4) + "|"]  # fmt: skip
     for data, settings in zip(ladder[:-1], REFERENCE_LADDER[:-1], strict=True):
         dist = " | ".join(f"{shape_distance(data, ref, t):.4f}" for t in FIG7_TIMES)
         lines.append(f"| {describe(settings)} | {dist} | "
                      f"{100 * tension_error(data, ref, CONVERGED_UNTIL):.2f} | "
-                     f"{100 * tension_error(data, ref):.2f} |")  # fmt: skip
+                     f"{100 * tension_error(data, ref):.2f} | "
+                     f"{100 * mean_tension_error(data, ref):.2f} |")  # fmt: skip
+    lines += ["", "RMS difference of the rung's rod-tip tension means from the reference's over "
+              "0-1.13 s (% of the peak), by window:", "",
+              "| rung | " + " | ".join(f"{1e3 * w:.0f} ms" for w in windows) + " |",
+              "|---" * (len(windows) + 1) + "|"]  # fmt: skip
+    for data, settings in zip(ladder[:-1], REFERENCE_LADDER[:-1], strict=True):
+        cells = " | ".join(f"{100 * mean_tension_error(data, ref, w):.2f}" for w in windows)
+        lines.append(f"| {describe(settings)} | {cells} |")
     return lines
 
 
@@ -179,6 +262,9 @@ def main() -> None:
     ref = ladder[-1]
     lines = [f"{_common.machine()}.", ""]
     lines += _reference_section(ladder, run({**REFERENCE_LADDER[-1], "solver.method": "banded"}))
+    lines += _chatter_section([(describe(s), d) for s, d in zip(REFERENCE_LADDER, ladder,
+                                                                 strict=True)]
+                              + [(describe(s), run(s)) for s in CHATTER_EXTRA])  # fmt: skip
     candidates = QUICK if args.quick else CANDIDATES
     candidates = candidates + [{**SOLVER_CHECK, "solver.method": m} for m in SOLVERS]
     rows = []
@@ -186,25 +272,27 @@ def main() -> None:
         data = run(settings, fresh=args.fresh)
         if data is None:
             rows.append((np.inf, describe(settings), "-", "-", "failed", "-", "-", "-", "-", "-",
-                         False))  # fmt: skip
+                         "-", False))  # fmt: skip
             continue
         wall = float(data["wall_time"])
-        pos, ten, pos_all, ten_all = _errors(data, ref)
+        pos, ten, pos_all, ten_all, ten_means = _errors(data, ref)
         ok = pos <= POSITION_TARGET and ten <= TENSION_TARGET
         rows.append((wall, describe(settings), int(data["nodes"]), data["step_t"].size,
                      f"{wall:.2f}", f"{DURATION / wall:.2f}", f"{100 * pos:.2f}",
                      f"{100 * ten:.2f}", f"{100 * pos_all:.1f}", f"{100 * ten_all:.1f}",
-                     ok))  # fmt: skip
+                     f"{100 * ten_means:.1f}", ok))  # fmt: skip
     rows.sort(key=lambda r: r[0])
     lines += ["", "## Candidates (cheapest first)", "",
               "Errors over the span where the reference is converged (0.65-0.94 s for the line, "
               "0-0.95 s for the tension), then over the whole cast as issue 5 defines them (the "
-              "reference itself is uncertain by several cm and its tension spikes by ~1 N after "
-              "0.95 s: see above).", "",
+              "reference itself is uncertain by several cm after 1.0 s and its tension chatters "
+              "by ~1 N: see above), then of the tension's 10 ms means over the whole cast. Nodes "
+              "are the unknowns' nodes; Hermite-Simpson adds a midpoint per interval.", "",
               "| settings | nodes | steps | wall (s) | real-time factor | position error "
               "0.65-0.94 s (cm) | tension error 0-0.95 s (% of peak) | position error "
-              "0.65-1.13 s (cm) | tension error 0-1.13 s (%) | meets 2 cm and 5 % (to 0.95 s) |",
-              "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+              "0.65-1.13 s (cm) | tension error 0-1.13 s (%) | 10 ms means 0-1.13 s (%) | "
+              "meets 2 cm and 5 % (to 0.95 s) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     lines += [f"| {' | '.join(map(str, r[1:-1]))} | {'yes' if r[-1] else 'no'} |" for r in rows]
     met = [r for r in rows if r[-1]]
     lines.append("")

@@ -17,6 +17,6 @@ rod_tip:
   stop_time: 0.2
   dip_angle_deg: 10.0
   dip_turn_fraction: 1.0
-solver: {method: block, ds: 0.01, time_scheme: newmark, gamma: 0.6}
+solver: {method: block, discretisation: box, ds: 0.01, time_scheme: newmark, gamma: 0.6}
 schedule: {type: adaptive, dt_coarse: 0.0075, dt_fine: 0.0002}
 output: {interval: 0.01}

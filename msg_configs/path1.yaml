@@ -5,5 +5,5 @@ name: path1
 duration: 1.13
 rod_tip: {type: stroke, peak_speed: 30.0, stroke_time: 0.5, exponent: 8.0, stop_time: 0.2,
           dip_angle_deg: 2.98, dip_turn_fraction: 0.15}
-solver: {method: block, ds: 0.01, time_scheme: newmark, gamma: 0.6}
+solver: {method: block, discretisation: box, ds: 0.01, time_scheme: newmark, gamma: 0.6}
 schedule: {type: adaptive}

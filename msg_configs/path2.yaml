@@ -4,5 +4,5 @@ name: path2
 duration: 1.13
 rod_tip: {type: stroke, peak_speed: 30.0, stroke_time: 0.5, exponent: 8.0, stop_time: 0.2,
           dip_angle_deg: 10.0, dip_turn_fraction: 1.0}
-solver: {method: block, ds: 0.01, time_scheme: newmark, gamma: 0.6}
+solver: {method: block, discretisation: box, ds: 0.01, time_scheme: newmark, gamma: 0.6}
 schedule: {type: adaptive}

@@ -17,7 +17,7 @@ def test_flycast_sim_writes_the_documented_arrays(tmp_path, capsys):
     data = np.load(out)
     nt, nn = data["t"].size, data["s"].size
     np.testing.assert_allclose(data["t"], [0, 0.02, 0.04, 0.06, 0.08, 0.1], atol=1e-12)
-    assert nn == 21 and data["s"][-1] == 2.0
+    assert nn == 41 and data["s"][-1] == 2.0  # 20 intervals and their midpoints (the default)
     for key in KEYS_NT:
         assert data[key].shape == (nt,)
     for key in KEYS_NT_NN:

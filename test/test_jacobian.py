@@ -7,11 +7,14 @@ import pytest
 from flycast_ros.config.scenario import build_simulator, load_scenario_dict
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
+from flycast_ros.core.solvers.collocation import DISCRETISATIONS
 from flycast_ros.core.solvers.common import NewtonSettings, relative_change
 
 
-def _state_after_stop():
-    sc = load_scenario_dict({"solver": {"ds": 0.05}, "duration": 0.6})
+def _state_after_stop(discretisation: str = "box"):
+    sc = load_scenario_dict(
+        {"solver": {"ds": 0.05, "discretisation": discretisation}, "duration": 0.6}
+    )
     sim = build_simulator(sc)
     sim.advance_to(0.55, sc.rod_tip)
     td = sim._step_scheme().derivatives(sim.history, 2e-4)
@@ -50,15 +53,49 @@ def test_end_condition_jacobians_match_central_differences():
             np.testing.assert_allclose(fd, C[:, k], rtol=1e-6, atol=1e-6)
 
 
-@pytest.mark.parametrize("solver_class", [BandedSolver, BlockSolver])
-def test_newton_converges_quadratically(solver_class):
+@pytest.mark.parametrize("discretisation", DISCRETISATIONS.values(), ids=DISCRETISATIONS)
+def test_interval_blocks_match_central_differences(discretisation):
+    """A_j, B_j are the derivatives of R_j by the nodes j, j + 1 (through the midpoint, for
+    Hermite-Simpson), to central differences with a step of 1e-6 relative (error ~1e-9 of
+    the entries' scale)."""
+    model, td, y = _state_after_stop(discretisation.name)
+    n = model.n_nodes
+    nn = discretisation.n_nodes(n)
+    F, J = np.empty((n, 6)), np.zeros((n, 6, 6))
+    R, A, B = np.empty((nn - 1, 6)), np.empty((nn - 1, 6, 6)), np.empty((nn - 1, 6, 6))
+    discretisation.system(model, y, td, F, J, R, A, B, True)
+    nodes = np.arange(0, n, (n - 1) // (nn - 1))  # the unknowns' rows of y: every point, or even
+    moved = nodes[0::2]  # every other node, so each interval sees a change at one of its two
+    left_moved = np.arange(nn - 1) % 2 == 0  # interval j's left node is node j
+    expected_all = np.where(left_moved[:, None, None], A, B)
+    for k in range(6):
+        h = 1e-6 * max(1.0, np.max(np.abs(y[:, k])))
+        residuals = []
+        for sign in (1.0, -1.0):
+            yk = y.copy()
+            yk[moved, k] += sign * h
+            discretisation.system(model, yk, td, F, J, R, A, B, False)  # A, B untouched
+            residuals.append(R.copy())
+        fd = (residuals[0] - residuals[1]) / (2 * h)
+        expected = expected_all[:, :, k]
+        scale = np.max(np.abs(expected)) + 1.0
+        assert np.max(np.abs(fd - expected)) < 1e-6 * scale, f"column {k}"
+
+
+@pytest.mark.parametrize(
+    ("solver_class", "discretisation"),
+    [(BandedSolver, "box"), (BlockSolver, "box"), (BlockSolver, "hermite_simpson")],
+)
+def test_newton_converges_quadratically(solver_class, discretisation):
     """With the exact Jacobian the relative error squares at each iteration (times a
     constant); a wrong band entry would make the convergence linear. Errors against the
     converged solution are read by running the solver with 1, 2, 3 iterations from the same
     perturbed guess, factorising at every iterate (no reuse: that is linear by design)."""
-    model, td, y = _state_after_stop()
+    model, td, y = _state_after_stop(discretisation)
+    block = solver_class is BlockSolver
+    disc = {"discretisation": DISCRETISATIONS[discretisation]} if block else {}
     v_tip = np.array([0.0, 0.0])
-    exact = solver_class(newton=NewtonSettings(tolerance=1e-11, max_iterations=30))
+    exact = solver_class(newton=NewtonSettings(tolerance=1e-11, max_iterations=30), **disc)
     solution = exact.solve(model, td, v_tip, y)
     assert solution.converged
     rng = np.random.default_rng(2)
@@ -67,7 +104,7 @@ def test_newton_converges_quadratically(solver_class):
     errors = [relative_change(guess, solution.y, floors)]
     for n in (1, 2, 3):
         solver = solver_class(
-            newton=NewtonSettings(tolerance=0.0, max_iterations=n), reuse_factors=False
+            newton=NewtonSettings(tolerance=0.0, max_iterations=n), reuse_factors=False, **disc
         )
         errors.append(relative_change(solver.solve(model, td, v_tip, guess).y, solution.y, floors))
     print("relative errors", errors)

@@ -35,6 +35,11 @@ def test_every_shipped_scenario_loads(path):
         ({"line": {"preset": None, "sections": [[1.0, 0.0, 1e-3]]}}, "line.sections[0].d_front"),
         ({"solver": {"ds": 6.0}}, "solver.ds"),
         ({"solver": {"method": "magic"}}, "solver.method"),
+        ({"solver": {"discretisation": "spline"}}, "solver.discretisation"),
+        (
+            {"solver": {"discretisation": "hermite_simpson", "method": "banded"}},
+            "solver.discretisation",
+        ),
         ({"schedule": {"type": "sometimes"}}, "schedule.type"),
         ({"environment": {"drag": "yes"}}, "environment.drag"),
         ({"line": {"length": 40.0}}, "line.length"),
@@ -80,6 +85,7 @@ def test_polyline_initial_shape_is_resampled_to_the_line_length():
         {
             "line": {"length": 2.0},
             "initial": {"shape": "polyline", "points": [[0, 0], [-1, 0], [-1, -1]]},
+            "solver": {"discretisation": "box"},  # its positions keep every chord ds long
         }
     )
     sim = build_simulator(scenario)

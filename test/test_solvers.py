@@ -15,20 +15,21 @@ from flycast_ros.core.cast import run_cast
 from flycast_ros.core.solvers import block
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
-from flycast_ros.core.solvers.common import NewtonSettings
+from flycast_ros.core.solvers.collocation import Box
+from flycast_ros.core.solvers.common import NewtonSettings, interval_residual
 from flycast_ros.core.time_scheme import BDF2, History
 
 
-def _dense_system(J, F, y, h, C0, r0, Cl, rl):
-    """The Newton matrix and residual of the box scheme, assembled densely."""
-    nn = y.shape[0]
+def _dense_system(A, B, R, C0, r0, Cl, rl):
+    """The Newton matrix and residual of interval blocks A, B and residuals R, assembled densely."""
+    nn = R.shape[0] + 1
     M, r = np.zeros((6 * nn, 6 * nn)), np.zeros(6 * nn)
     M[:3, :6], r[:3] = C0, r0
     for j in range(nn - 1):
         rows = slice(3 + 6 * j, 9 + 6 * j)
-        M[rows, 6 * j : 6 * j + 6] = -np.eye(6) - 0.5 * h * J[j]
-        M[rows, 6 * j + 6 : 6 * j + 12] = np.eye(6) - 0.5 * h * J[j + 1]
-        r[rows] = y[j + 1] - y[j] - 0.5 * h * (F[j] + F[j + 1])
+        M[rows, 6 * j : 6 * j + 6] = A[j]
+        M[rows, 6 * j + 6 : 6 * j + 12] = B[j]
+        r[rows] = R[j]
     M[-3:, -6:], r[-3:] = Cl, rl
     return M, r
 
@@ -37,24 +38,42 @@ def _dense_system(J, F, y, h, C0, r0, Cl, rl):
 def test_block_elimination_solves_the_dense_system(nn):
     """Random dense blocks (pivoting exercised everywhere): the update equals a dense solve."""
     rng = np.random.default_rng(nn)
-    J, F, y = rng.normal(size=(nn, 6, 6)), rng.normal(size=(nn, 6)), rng.normal(size=(nn, 6))
+    A, B = rng.normal(size=(nn - 1, 6, 6)), rng.normal(size=(nn - 1, 6, 6))
+    R = rng.normal(size=(nn - 1, 6))
     C0, Cl, r0, rl = (rng.normal(size=s) for s in ((3, 6), (3, 6), 3, 3))
-    h = 0.3
     ws = block._Workspace(nn)
-    assert block._factorise(J, h, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) == 0
-    block._solve(y, F, h, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
-    M, r = _dense_system(J, F, y, h, C0, r0, Cl, rl)
+    assert block._factorise(A, B, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) == 0
+    block._solve(R, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
+    M, r = _dense_system(A, B, R, C0, r0, Cl, rl)
     expected = np.linalg.solve(M, r).reshape(nn, 6)
     assert np.max(np.abs(ws.z - expected)) < 1e-10 * max(1.0, np.max(np.abs(expected)))
 
 
 def test_block_elimination_reports_a_singular_system():
     nn = 4
-    J = np.zeros((nn, 6, 6))
     ws = block._Workspace(nn)
+    A, B = np.zeros((nn - 1, 6, 6)), np.zeros((nn - 1, 6, 6))
+    A[:] -= np.eye(6)
+    B[:] += np.eye(6)
     C0 = np.zeros((3, 6))  # no rod-tip condition: the matrix is singular
     Cl = np.eye(6)[:3]
-    assert block._factorise(J, 0.1, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0
+    assert block._factorise(A, B, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0
+
+
+def test_box_system_is_the_interval_residual_of_the_other_solvers():
+    """The block solver's box scheme and the banded and shooting solvers' equations are one."""
+    sc = load_scenario_dict({"solver": {"ds": 0.25, "discretisation": "box"}})
+    model = build_simulator(sc).model
+    rng = np.random.default_rng(3)
+    y = rng.normal(size=(model.n_nodes, 6))
+    n = model.n_nodes
+    td = BDF2().derivatives(History.at_rest(y[:, 2]), 1e-3)
+    F, J = np.empty((n, 6)), np.zeros((n, 6, 6))
+    R, A, B = np.empty((n - 1, 6)), np.empty((n - 1, 6, 6)), np.empty((n - 1, 6, 6))
+    Box().system(model, y, td, F, J, R, A, B, True)
+    R_ref, A_ref, B_ref = interval_residual(model, y, td)
+    for got, ref in ((R, R_ref), (A, A_ref), (B, B_ref)):
+        np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-13)
 
 
 def _cast(method: str, reuse: bool, duration: float = 0.8):
@@ -62,7 +81,7 @@ def _cast(method: str, reuse: bool, duration: float = 0.8):
     whose steps do not depend on the solution (an adaptive schedule's accept/reject decisions
     can flip on a difference at the tolerance level, and then the steps differ)."""
     sc = load_scenario_dict(
-        {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse},
+        {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse, "discretisation": "box"},
          "schedule": {"type": "paper"}, "duration": duration}
     )  # fmt: skip
     return run_cast(build_simulator(sc), sc.rod_tip, duration, 0.01)

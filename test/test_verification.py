@@ -1,7 +1,8 @@
 """Verification against exact results; each tolerance follows from the discretisation.
 
-The discrete equations are the trapezoidal box scheme in s (second order in ds) and the
-generalised trapezoidal rule in t (second order for gamma = 0.5, first order otherwise),
+The discrete equations are the trapezoidal box scheme in s (second order in ds; the
+Hermite-Simpson tests say so: fourth order) and the generalised trapezoidal rule in t
+(second order for gamma = 0.5, first order otherwise),
 solved by Newton to a relative change of 1e-10 here, so "to the Newton tolerance" below
 means agreement to ~1e-8 relative.
 """
@@ -15,7 +16,8 @@ from flycast_ros.core.line import Fly, diameter_from_front
 from flycast_ros.core.time_scheme import GeneralizedTrapezoid
 
 UNIFORM = {"preset": None, "sections": [[5.0, 1.0e-3, 1.0e-3]], "length": 5.0}
-TIGHT = {"tolerance": 1e-10, "time_scheme": "newmark"}  # the paper's scheme unless "bdf2"
+# the paper's schemes (box in s, newmark in t) unless a test says otherwise
+TIGHT = {"tolerance": 1e-10, "time_scheme": "newmark", "discretisation": "box"}
 
 
 def _scenario(**sections):
@@ -36,8 +38,10 @@ def _discrete_acceleration(v: np.ndarray, dt: float, gamma: float) -> np.ndarray
     return a
 
 
-def test_straight_line_dragged_along_its_axis():
-    """Tension = mass x acceleration + tangential drag + fly drag, at every node.
+@pytest.mark.parametrize("discretisation", ["box", "hermite_simpson"])
+def test_straight_line_dragged_along_its_axis(discretisation):
+    """Tension = mass x acceleration + tangential drag + fly drag, at every node (and, with
+    Hermite-Simpson, every midpoint).
 
     Gravity off, so the line stays straight and moves as a rigid body; uniform diameter, so
     the trapezoidal rule integrates mass and drag exactly. Against the scheme's own
@@ -49,7 +53,7 @@ def test_straight_line_dragged_along_its_axis():
     sc = _scenario(
         line=UNIFORM,
         environment={"gravity": False},
-        solver={"ds": 0.05, "gamma": gamma},
+        solver={"ds": 0.05, "gamma": gamma, "discretisation": discretisation},
         schedule={"type": "fixed", "dt": dt},
     )
     sim = build_simulator(sc)
@@ -159,14 +163,15 @@ def test_gamma_above_one_half_dissipates_at_first_order_in_dt():
     assert abs(np.log2(loss_coarse / loss_fine) - 1.0) < 0.35
 
 
-def _fly_and_tip(ds: float, dt: float, gamma: float | str) -> np.ndarray:
-    """Fly position (x, z) at 0.4 s of the stroke (before the stop) of a 2 m line; gamma of
-    the paper's scheme, or "bdf2"."""
+def _fly_and_tip(ds: float, dt: float, gamma: float | str, discretisation: str = "box",
+                 line: dict | None = None) -> np.ndarray:  # fmt: skip
+    """Fly position (x, z) at 0.4 s of the stroke (before the stop) of a 2 m line (DT-5-F
+    unless ``line``); gamma of the paper's scheme, or "bdf2"."""
     scheme = {"time_scheme": "bdf2"} if gamma == "bdf2" else {"gamma": gamma}
     sc = _scenario(
         duration=0.4,
-        line={"length": 2.0},
-        solver={"ds": ds, **scheme},
+        line=line or {"length": 2.0},
+        solver={"ds": ds, "discretisation": discretisation, **scheme},
         schedule={"type": "fixed", "dt": dt},
     )
     sim = build_simulator(sc)
@@ -184,6 +189,16 @@ def test_convergence_in_ds_is_second_order():
     """Observed order within 0.35 of 2 (ratio within a factor 1.27 of 4)."""
     order = _observed_order([_fly_and_tip(ds, 1e-3, 0.6) for ds in (0.04, 0.02, 0.01)])
     assert np.all(np.abs(order - 2.0) < 0.35), order
+
+
+def test_hermite_simpson_converges_at_fourth_order_in_ds():
+    """A uniform line (the taper's kinks in D' would cost order where they fall inside an
+    interval): observed order above 3 in x and z, which a second-order scheme (about 2) fails;
+    measured 4.1 and 3.6 (z is still pre-asymptotic at ds 0.4 m: 3.7 from 0.1 to 0.025 m)."""
+    uniform = {"preset": None, "sections": [[2.0, 1.0e-3, 1.0e-3]], "length": 2.0}
+    fly = [_fly_and_tip(ds, 1e-3, 0.6, "hermite_simpson", uniform) for ds in (0.4, 0.2, 0.1)]
+    order = _observed_order(fly)
+    assert np.all(order > 3.0), order
 
 
 def test_bdf2_converges_at_second_order_in_dt():

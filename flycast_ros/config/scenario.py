@@ -34,6 +34,7 @@ from flycast_ros.core.schedule import AdaptiveSchedule, FixedSchedule, PaperSche
 from flycast_ros.core.simulation import Simulator, theta_from_direction
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
+from flycast_ros.core.solvers.collocation import DISCRETISATIONS
 from flycast_ros.core.solvers.common import NewtonSettings
 from flycast_ros.core.time_scheme import BDF2, GeneralizedTrapezoid, TimeScheme
 
@@ -68,9 +69,12 @@ DEFAULTS: dict[str, Any] = {
     },
     "solver": {
         "method": "block",  # block (compiled) | banded (LAPACK) | shooting (the paper's)
-        # ds, time_scheme and schedule: the cheapest settings found within 2 cm and 5 % of the
-        # converged benchmark cast (benchmarks/results/accuracy_cost.md)
-        "ds": 0.0033,  # m
+        # ds, discretisation, time_scheme and schedule: the cheapest settings found within 2 cm
+        # and 5 % of the converged benchmark cast (benchmarks/results/accuracy_cost.md)
+        "ds": 0.02,  # m, between nodes
+        # in s: box (the paper's, 2nd order) | hermite_simpson (4th order, a midpoint per
+        # interval; block only) | null: hermite_simpson with block, box with the others
+        "discretisation": None,
         "time_scheme": "bdf2",  # bdf2 (2nd order) | newmark (the paper's, with gamma)
         "gamma": 0.6,  # newmark only
         "tolerance": 1e-4,  # relative change (66), see NewtonSettings
@@ -99,6 +103,7 @@ CHOICES = {
     "rod_tip.type": ("stroke", "still", "samples"),
     "solver.method": ("block", "banded", "shooting"),
     "solver.time_scheme": ("newmark", "bdf2"),
+    "solver.discretisation": (None, "box", "hermite_simpson"),
     "schedule.type": ("fixed", "paper", "adaptive"),
 }
 POSITIVE = {
@@ -207,6 +212,9 @@ def load_scenario_dict(
         _merge(values, _nest(key, value), "")
     base = Path(base_dir) if base_dir is not None else Path.cwd()
     _check_values(values)
+    solver = values["solver"]
+    if solver["discretisation"] is None:
+        solver["discretisation"] = "hermite_simpson" if solver["method"] == "block" else "box"
     sections = _sections(values)
     _check_geometry(values, sections)
     return Scenario(values, base, _rod_tip(values, base), sections)
@@ -310,6 +318,11 @@ def _check_geometry(values: dict, sections: tuple[Section, ...]) -> None:
         )
     if values["fly"]["enabled"] and values["fly"]["mass"] <= 0:
         raise ScenarioError("fly.mass: must be positive when fly.enabled is true")
+    if values["solver"]["discretisation"] != "box" and values["solver"]["method"] != "block":
+        raise ScenarioError(
+            f"solver.discretisation: {values['solver']['discretisation']} needs solver.method "
+            f"block, not {values['solver']['method']}"
+        )
     initial = values["initial"]
     if initial["shape"] == "polyline":
         try:
@@ -397,7 +410,8 @@ def _make_solver(values: dict):
 
         return ShootingSolver(newton=newton, suppression_spacing=float(sol["suppression_spacing"]))
     if sol["method"] == "block":
-        return BlockSolver(newton=newton, reuse_factors=bool(sol["reuse_factors"]))
+        return BlockSolver(newton=newton, reuse_factors=bool(sol["reuse_factors"]),
+                           discretisation=DISCRETISATIONS[sol["discretisation"]])  # fmt: skip
     return BandedSolver(newton=newton, reuse_factors=bool(sol["reuse_factors"]))
 
 
@@ -437,7 +451,9 @@ def build_model(scenario: Scenario) -> LineModel:
         if fly_cfg["enabled"]
         else NO_FLY
     )
-    grid = make_grid(scenario.sections, float(line["length"]), float(v["solver"]["ds"]), material)
+    discretisation = DISCRETISATIONS[v["solver"]["discretisation"]]
+    grid = make_grid(scenario.sections, float(line["length"]), float(v["solver"]["ds"]), material,
+                     discretisation.points_per_interval)  # fmt: skip
     return LineModel(grid, material, environment, fly)
 
 

@@ -118,10 +118,16 @@ class LineGrid:
 
 
 def make_grid(
-    sections: tuple[Section, ...], length_m: float, ds_m: float, material: LineMaterial
+    sections: tuple[Section, ...],
+    length_m: float,
+    ds_m: float,
+    material: LineMaterial,
+    points_per_interval: int = 1,
 ) -> LineGrid:
-    """Sample the front ``length_m`` of the line on a uniform grid no coarser than ``ds_m``."""
-    n_intervals = max(2, int(np.ceil(length_m / ds_m - 1e-9)))
+    """Sample the front ``length_m`` of the line on a uniform grid of intervals no longer than
+    ``ds_m``, each with ``points_per_interval`` grid spacings (2: a point at every interval's
+    midpoint, for Hermite-Simpson collocation)."""
+    n_intervals = max(2, int(np.ceil(length_m / ds_m - 1e-9))) * points_per_interval
     s = np.linspace(0.0, length_m, n_intervals + 1)
     u = length_m - s  # distance from the front
     diameter = diameter_from_front(sections, u)

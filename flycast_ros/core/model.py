@@ -38,7 +38,10 @@ def rotation(theta: np.ndarray) -> np.ndarray:
 def to_inertial(theta: np.ndarray, vec: np.ndarray) -> np.ndarray:
     """Inertial components [..., 2] of local vectors ``vec`` [..., 2]: L^T vec (eq. 48)."""
     s, c = np.sin(theta), np.cos(theta)
-    return np.stack((s * vec[..., 0] + c * vec[..., 1], -c * vec[..., 0] + s * vec[..., 1]), -1)
+    out = np.empty(np.broadcast_shapes(np.shape(theta) + (2,), vec.shape))
+    out[..., 0] = s * vec[..., 0] + c * vec[..., 1]
+    out[..., 1] = s * vec[..., 1] - c * vec[..., 0]
+    return out
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,11 @@ class LineModel:
         object.__setattr__(self, "_k_n", 0.5 * rho_air * g.diameter * self.material.drag_normal)
         object.__setattr__(self, "_weight", g.mass_per_length * self.environment.g_effective)
         object.__setattr__(self, "_gamma_fly", self.fly.gamma(rho_air))
+        # Section properties per node in the order of rhs_nodes, and their views at the
+        # points a collocation scheme evaluates in turn (see rhs_into).
+        properties = (g.mass_per_length, g.bending_stiffness, g.bending_stiffness_ds,
+                      g.rotary_inertia, self._k_t, self._k_n, self._weight)  # fmt: skip
+        object.__setattr__(self, "_properties", {(None, None, None): properties})
 
     @property
     def n_nodes(self) -> int:
@@ -81,21 +89,29 @@ class LineModel:
         return F, J
 
     def rhs_into(
-        self, y: np.ndarray, td: TimeDerivatives, F: np.ndarray, J: np.ndarray | None = None
+        self,
+        y: np.ndarray,
+        td: TimeDerivatives,
+        F: np.ndarray,
+        J: np.ndarray | None = None,
+        points: slice = slice(None),
     ) -> None:
-        """:meth:`rhs` written into caller-owned buffers: F [nn, 6] and, if given, J [nn, 6, 6].
+        """:meth:`rhs` written into caller-owned buffers: F [nn, 6] and, if given, J [nn, 6, 6],
+        at the grid ``points`` only (all by default; a collocation scheme that needs some
+        points before it can place the others evaluates them in turn).
 
         Only the structurally non-zero entries of J are written (17 per node, listed in
         :data:`JACOBIAN_PATTERN`); the caller keeps the others at zero, so a buffer zeroed once
         can be reused from call to call.
         """
-        g = self.grid
-        jac = J is not None
-        rhs_nodes(
-            y, td.c, td.omega_const, td.alpha_const, td.accel_const, g.mass_per_length,
-            g.bending_stiffness, g.bending_stiffness_ds, g.rotary_inertia, self._k_t,
-            self._k_n, self._weight, F, J if jac else _NO_JACOBIAN, jac,
-        )  # fmt: skip
+        key = (points.start, points.stop, points.step)  # slices are not hashable before 3.12
+        props = self._properties.get(key)
+        if props is None:
+            every = self._properties[None, None, None]
+            props = self._properties[key] = tuple(a[points] for a in every)
+        p, jac = points, J is not None
+        rhs_nodes(y[p], td.c, td.omega_const[p], td.alpha_const[p], td.accel_const[p], *props,
+                  F[p], J[p] if jac else _NO_JACOBIAN, jac)  # fmt: skip
 
     def rod_tip_condition(self, y0: np.ndarray, tip_velocity: np.ndarray):
         """Residual [3] and Jacobian [3, 6] of the hinged rod tip, eqs. (36)-(38).

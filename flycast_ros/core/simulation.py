@@ -15,6 +15,7 @@ import numpy as np
 from flycast_ros.core.model import F1, F2, KAPPA, THETA, V1, V2, LineModel, to_inertial
 from flycast_ros.core.rod_tip import RodTipMotion
 from flycast_ros.core.schedule import StepOutcome
+from flycast_ros.core.solvers.collocation import Discretisation
 from flycast_ros.core.solvers.common import SolveResult
 from flycast_ros.core.time_scheme import (
     GeneralizedTrapezoid,
@@ -32,6 +33,7 @@ class BoundaryValueSolver(Protocol):
     """The interface both solvers implement."""
 
     name: str
+    discretisation: Discretisation
 
     def solve(
         self, model: LineModel, td: TimeDerivatives, tip_velocity: np.ndarray, y_guess: np.ndarray
@@ -224,7 +226,7 @@ class Simulator:
         y = result.y
         vel = to_inertial(y[:, THETA], y[:, [V1, V2]])
         theta_err = float(np.max(np.abs(y[:, THETA] - theta_pred)))
-        vel_err = float(np.max(np.linalg.norm(vel - vel_pred, axis=1)))
+        vel_err = float(np.max(np.hypot(*(vel - vel_pred).T)))
         return _Attempt(result, v_tip, td, vel, theta_err, vel_err)
 
     def _commit(self, attempt: _Attempt, dt: float) -> None:
@@ -240,11 +242,10 @@ class Simulator:
         self.last_dt, self.last_iterations = dt, attempt.result.iterations
 
     def positions(self) -> np.ndarray:
-        """Node positions [nn, 2] in the paper frame: X_{j+1} = X_j + ds a1(mean theta)."""
-        theta = self.y[:, THETA]
-        mid = 0.5 * (theta[1:] + theta[:-1])
-        steps = self.model.grid.ds * np.stack((np.sin(mid), -np.cos(mid)), -1)
-        return self.tip_position + np.vstack((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
+        """Point positions [nn, 2] in the paper frame, integrated from theta as the solver's
+        discretisation in s does."""
+        offsets = self.solver.discretisation.positions(self.y[:, THETA], self.model.grid.ds)
+        return self.tip_position + offsets
 
     def end_velocities(self) -> np.ndarray:
         """Inertial velocities [2, 2] of the rod-tip end and of the fly end, REP-103 (x, z), m/s."""

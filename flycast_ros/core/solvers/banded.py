@@ -44,6 +44,7 @@ from flycast_ros.core.model import (
     V2,
     LineModel,
 )
+from flycast_ros.core.solvers.collocation import Box
 from flycast_ros.core.solvers.common import ReusingNewtonSolver
 from flycast_ros.core.time_scheme import TimeDerivatives
 
@@ -169,6 +170,7 @@ class BandedSolver(ReusingNewtonSolver):
     """Newton's method on the discretised problem, LAPACK's banded LU, factorisations reused."""
 
     name = "banded"
+    discretisation = Box()  # the box scheme only: its band pattern is built in
 
     def workspace_type(self) -> type[_Workspace]:
         """Buffers of :func:`assemble` and the band."""

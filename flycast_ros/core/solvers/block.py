@@ -1,16 +1,18 @@
-"""Block elimination: the box-scheme system solved node by node, compiled.
+"""Block elimination: the discretised two-point problem solved node by node, compiled.
 
-The same equations as :mod:`~flycast_ros.core.solvers.banded` (rod-tip conditions, the
-trapezoidal box scheme on every interval, fly conditions), the same unknowns, the same
-solution to round-off, but a linear solver written for this one structure instead of a
-general band. Walking from the rod tip to the fly, the three equations left over from the
-previous node (at the rod tip: its three conditions) and the six of the next interval
-form a 9 x 12 block on the unknowns of nodes j and j + 1. Gaussian elimination with
-partial pivoting on node j's six columns (pivots among those nine rows, which are all the
-rows that touch node j: exactly the choice of partial pivoting on the whole matrix in this
-order) leaves six rows that give node j from node j + 1 and three rows on node j + 1 alone,
-carried to the next block. At the fly the three carried rows and the three fly conditions
-give node nn - 1; back substitution gives the rest.
+With the box scheme, the same equations as :mod:`~flycast_ros.core.solvers.banded`
+(rod-tip conditions, the trapezoidal box scheme on every interval, fly conditions), the
+same unknowns, the same solution to round-off, but a linear solver written for this one
+structure instead of a general band; with Hermite-Simpson
+(:mod:`~flycast_ros.core.solvers.collocation`) the same structure with denser blocks.
+Walking from the rod tip to the fly, the three equations left over from the previous node
+(at the rod tip: its three conditions) and the six of the next interval form a 9 x 12
+block on the unknowns of nodes j and j + 1. Gaussian elimination with partial pivoting on
+node j's six columns (pivots among those nine rows, which are all the rows that touch node
+j: exactly the choice of partial pivoting on the whole matrix in this order) leaves six
+rows that give node j from node j + 1 and three rows on node j + 1 alone, carried to the
+next block. At the fly the three carried rows and the three fly conditions give node
+nn - 1; back substitution gives the rest.
 
 Each node costs a 9 x 12 elimination of fixed size (about 300 multiply-adds) in compiled
 code; a new right-hand side (a chord iteration) costs about 90. The factors are kept and
@@ -25,6 +27,7 @@ import numba
 import numpy as np
 
 from flycast_ros.core.model import N_UNKNOWNS, LineModel
+from flycast_ros.core.solvers.collocation import Box, HermiteSimpson
 from flycast_ros.core.solvers.common import ReusingNewtonSolver
 from flycast_ros.core.time_scheme import TimeDerivatives
 
@@ -33,25 +36,23 @@ _TIP = 3  # rod-tip conditions, and rows carried from block to block
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _factorise(J, h, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - compiled
-    """LU factors of the step's Jacobian: J [nn, 6, 6] dF/dy per node, h = ds (m),
-    C0 and Cl [3, 6] the end conditions' Jacobians. Writes W [nn-1, 9, 12] (multipliers
-    below, U with its diagonal stored inverted and the coupling to the next node above),
-    piv [nn-1, 6], final [6, 6] (likewise) and final_piv [6]. Returns 0, or j + 1 if the
-    elimination met a zero pivot at node j."""
-    nn = J.shape[0]
+def _factorise(A, B, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - compiled
+    """LU factors of the step's Jacobian: A, B [nn-1, 6, 6] the blocks dR_j/dy_j and
+    dR_j/dy_j+1 of every interval, C0 and Cl [3, 6] the end conditions' Jacobians. Writes
+    W [nn-1, 9, 12] (multipliers below, U with its diagonal stored inverted and the coupling
+    to the next node above), piv [nn-1, 6], final [6, 6] (likewise) and final_piv [6].
+    Returns 0, or j + 1 if the elimination met a zero pivot at node j."""
+    nn = A.shape[0] + 1
     for j in range(nn - 1):
         w = W[j]
         for i in range(_TIP):  # the rows carried in: on node j only
             for k in range(_N):
                 w[i, k] = C0[i, k] if j == 0 else W[j - 1, _N + i, _N + k]
                 w[i, _N + k] = 0.0
-        for i in range(_N):  # interval j: dR/dy_j = -I - h/2 J_j, dR/dy_j+1 = I - h/2 J_j+1
+        for i in range(_N):  # interval j
             for k in range(_N):
-                w[_TIP + i, k] = -0.5 * h * J[j, i, k]
-                w[_TIP + i, _N + k] = -0.5 * h * J[j + 1, i, k]
-            w[_TIP + i, i] -= 1.0
-            w[_TIP + i, _N + i] += 1.0
+                w[_TIP + i, k] = A[j, i, k]
+                w[_TIP + i, _N + k] = B[j, i, k]
         for k in range(_N):
             p = k
             for i in range(k + 1, _TIP + _N):
@@ -95,12 +96,12 @@ def _factorise(J, h, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - co
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cover - compiled
+def _solve(R, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cover - compiled
     """Newton update z [nn, 6] = M^-1 residual with the factors of :func:`_factorise`.
 
-    The residual: r0 [3] at the rod tip, R_j = y_j+1 - y_j - h/2 (F_j + F_j+1) on every
-    interval (y, F [nn, 6]), rl [3] at the fly. top [nn-1, 6] is scratch."""
-    nn = y.shape[0]
+    The residual: r0 [3] at the rod tip, R [nn-1, 6] of every interval, rl [3] at the fly.
+    top [nn-1, 6] is scratch."""
+    nn = R.shape[0] + 1
     b = np.empty(_TIP + _N)
     carry = np.empty(_TIP)
     carry[:] = r0
@@ -108,7 +109,7 @@ def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cov
         for i in range(_TIP):
             b[i] = carry[i]
         for i in range(_N):
-            b[_TIP + i] = y[j + 1, i] - y[j, i] - 0.5 * h * (F[j, i] + F[j + 1, i])
+            b[_TIP + i] = R[j, i]
         w = W[j]
         for k in range(_N):
             p = piv[j, k]
@@ -146,51 +147,73 @@ def _solve(y, F, h, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cov
 
 
 class _Workspace:
-    """Buffers of one node count: F, J, the factors, scratch and the update."""
+    """Buffers of one point count: F, J at every point, the intervals' residual and blocks,
+    the factors, scratch and the update."""
 
-    def __init__(self, nn: int) -> None:
-        self.F = np.empty((nn, _N))
-        self.J = np.zeros((nn, _N, _N))  # entries off the pattern stay 0
+    discretisation: Box | HermiteSimpson = Box()
+
+    def __init__(self, n_points: int) -> None:
+        nn = self.discretisation.n_nodes(n_points)
+        self.F = np.empty((n_points, _N))
+        self.J = np.zeros((n_points, _N, _N))  # entries off the pattern stay 0
+        self.R = np.empty((nn - 1, _N))
+        self.A = np.empty((nn - 1, _N, _N))
+        self.B = np.empty((nn - 1, _N, _N))
         self.W = np.empty((nn - 1, _TIP + _N, 2 * _N))
         self.piv = np.zeros((nn - 1, _N), dtype=np.int64)
         self.final = np.empty((_N, _N))
         self.final_piv = np.zeros(_N, dtype=np.int64)
         self.top = np.empty((nn - 1, _N))
         self.z = np.empty((nn, _N))
+        self.dy = np.empty((n_points, _N))
         self.factors_of: LineModel | None = None  # the model whose Jacobian W holds
+
+
+class _SimpsonWorkspace(_Workspace):
+    discretisation = HermiteSimpson()
+
+
+_WORKSPACES = {"box": _Workspace, "hermite_simpson": _SimpsonWorkspace}
 
 
 @dataclass(frozen=True)
 class BlockSolver(ReusingNewtonSolver):
-    """Newton's method on the discretised problem, block elimination, factorisations reused."""
+    """Newton's method on the discretised problem, block elimination, factorisations reused.
+
+    ``discretisation``: :class:`~flycast_ros.core.solvers.collocation.Box` (the paper's) or
+    :class:`~flycast_ros.core.solvers.collocation.HermiteSimpson`, whose model grid has a
+    midpoint between every two nodes.
+    """
 
     name = "block"
+    discretisation: Box | HermiteSimpson = Box()
 
     def workspace_type(self) -> type[_Workspace]:
-        """Buffers of :func:`_factorise` and :func:`_solve`."""
-        return _Workspace
+        """Buffers of the discretisation, :func:`_factorise` and :func:`_solve`."""
+        return _WORKSPACES[self.discretisation.name]
 
     def linear_algebra(self, ws: _Workspace, model: LineModel, td: TimeDerivatives,
                        tip_velocity: np.ndarray):  # fmt: skip
         """Factorise with :func:`_factorise`, update with :func:`_solve`."""
-        h = model.grid.ds
+        disc = self.discretisation
+        h = disc.interval(model)
 
         def factorise(y: np.ndarray) -> bool:
             ws.factors_of = None
-            model.rhs_into(y, td, ws.F, ws.J)
+            disc.system(model, y, td, ws.F, ws.J, ws.R, ws.A, ws.B, True)
             _, C0 = model.rod_tip_condition(y[0], tip_velocity)
             _, Cl = model.fly_condition(y[-1], td)
-            if _factorise(ws.J, h, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0:
+            if _factorise(ws.A, ws.B, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0:
                 return False
             ws.factors_of = model
             return True
 
         def update(y: np.ndarray, fresh: bool) -> np.ndarray:
-            if not fresh:  # factorise() evaluated F at this iterate already
-                model.rhs_into(y, td, ws.F)
+            if not fresh:  # factorise() evaluated the residual at this iterate already
+                disc.system(model, y, td, ws.F, ws.J, ws.R, ws.A, ws.B, False)
             r0, _ = model.rod_tip_condition(y[0], tip_velocity)
             rl, _ = model.fly_condition(y[-1], td)
-            _solve(y, ws.F, h, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
-            return ws.z
+            _solve(ws.R, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
+            return disc.spread(ws.z, ws.J, h, ws.dy)
 
         return factorise, update

@@ -67,6 +67,7 @@ import numpy as np
 from scipy.linalg import lapack as scipy_lapack
 
 from flycast_ros.core.model import F1, F2, KAPPA, N_UNKNOWNS, THETA, V1, V2, LineModel
+from flycast_ros.core.solvers.collocation import Box
 from flycast_ros.core.solvers.common import (
     NewtonSettings,
     SolveResult,
@@ -105,6 +106,7 @@ class ShootingSolver:
     max_theta_step: float = 0.5
 
     name = "shooting"
+    discretisation = Box()  # it solves the box scheme's equations
 
     def spacing_nodes(self, ds: float) -> int:
         """Intervals between suppression points on a grid of spacing ``ds`` (m); 0: none."""

@@ -1,0 +1,183 @@
+"""Discretisations in s of the two-point problem dy/ds = F(y): the box scheme and Hermite-Simpson.
+
+Both couple neighbouring nodes only, so both give the same two-node block structure that
+:mod:`~flycast_ros.core.solvers.block` eliminates: on every interval j a residual R_j [6]
+and its blocks A_j = dR_j/dy_j, B_j = dR_j/dy_{j+1} [6, 6].
+
+- :class:`Box`, the paper's scheme (section 4): the trapezoidal rule,
+  ``R_j = y_{j+1} - y_j - h/2 (F_j + F_{j+1})``. Second order in h.
+- :class:`HermiteSimpson` (three-stage Lobatto IIIA collocation): every interval has a
+  midpoint, ``y_m = (y_j + y_{j+1}) / 2 + h/8 (F_j - F_{j+1})`` (the cubic Hermite
+  interpolant), and ``R_j = y_{j+1} - y_j - h/6 (F_j + 4 F(y_m) + F_{j+1})`` (Simpson's rule).
+  Fourth order in h, for two evaluations of F per interval. The midpoints are points of the
+  model's grid like the nodes (a grid of 2 nn - 1 points at spacing h/2: even points are the
+  nodes, odd points the midpoints), so they carry their own section properties and time
+  history, and the solution is the line at all 2 nn - 1 points. Only the nodes are unknowns
+  of Newton's method; the midpoints follow from them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from flycast_ros.core.model import LineModel
+from flycast_ros.core.time_scheme import TimeDerivatives
+
+_N = 6
+_NODES, _MIDPOINTS = slice(0, None, 2), slice(1, None, 2)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def box_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compiled
+    """Box scheme on every interval of y, F [nn, 6] (J [nn, 6, 6] = dF/dy): R [nn-1, 6] and,
+    if ``jacobian``, A = -I - h/2 J_j and B = I - h/2 J_j+1 [nn-1, 6, 6]."""
+    for j in range(y.shape[0] - 1):
+        for i in range(_N):
+            R[j, i] = y[j + 1, i] - y[j, i] - 0.5 * h * (F[j, i] + F[j + 1, i])
+        if not jacobian:
+            continue
+        for i in range(_N):
+            for k in range(_N):
+                A[j, i, k] = -0.5 * h * J[j, i, k]
+                B[j, i, k] = -0.5 * h * J[j + 1, i, k]
+            A[j, i, i] -= 1.0
+            B[j, i, i] += 1.0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def simpson_midpoints(y, F, h):  # pragma: no cover - compiled
+    """Odd rows of y [2 nn - 1, 6] from the even ones and their F: the cubic Hermite midpoint."""
+    for j in range(0, y.shape[0] - 1, 2):
+        for i in range(_N):
+            y[j + 1, i] = 0.5 * (y[j, i] + y[j + 2, i]) + 0.125 * h * (F[j, i] - F[j + 2, i])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def simpson_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compiled
+    """Hermite-Simpson on every interval of the points y, F [2 nn - 1, 6], midpoints already
+    placed by :func:`simpson_midpoints` (J [2 nn - 1, 6, 6] = dF/dy at every point):
+    R [nn-1, 6] and, if ``jacobian``, through dy_m/dy_j = I/2 + h/8 J_j and
+    dy_m/dy_j+1 = I/2 - h/8 J_j+1,
+    A = -I - h/6 J_j - h/3 J_m - h^2/12 J_m J_j, B = I - h/6 J_j+1 - h/3 J_m + h^2/12 J_m J_j+1."""
+    for j in range(R.shape[0]):
+        a, m, b = 2 * j, 2 * j + 1, 2 * j + 2
+        for i in range(_N):
+            R[j, i] = y[b, i] - y[a, i] - h / 6.0 * (F[a, i] + 4.0 * F[m, i] + F[b, i])
+        if not jacobian:
+            continue
+        for i in range(_N):
+            for k in range(_N):
+                left, right = 0.0, 0.0
+                for p in range(_N):
+                    jm = J[m, i, p]
+                    if jm != 0.0:
+                        left += jm * J[a, p, k]
+                        right += jm * J[b, p, k]
+                A[j, i, k] = -h / 6.0 * J[a, i, k] - h / 3.0 * J[m, i, k] - h * h / 12.0 * left
+                B[j, i, k] = -h / 6.0 * J[b, i, k] - h / 3.0 * J[m, i, k] + h * h / 12.0 * right
+            A[j, i, i] -= 1.0
+            B[j, i, i] += 1.0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def simpson_spread(z, J, h, dy):  # pragma: no cover - compiled
+    """The update of all points dy [2 nn - 1, 6] from the nodes' z [nn, 6]: even rows z, odd
+    rows the linearised midpoint, (z_j + z_j+1) / 2 + h/8 (J_j z_j - J_j+1 z_j+1)."""
+    for j in range(z.shape[0]):
+        for i in range(_N):
+            dy[2 * j, i] = z[j, i]
+    for j in range(z.shape[0] - 1):
+        a, b = 2 * j, 2 * j + 2
+        for i in range(_N):
+            acc = 0.5 * (z[j, i] + z[j + 1, i])
+            for k in range(_N):
+                acc += 0.125 * h * (J[a, i, k] * z[j, k] - J[b, i, k] * z[j + 1, k])
+            dy[2 * j + 1, i] = acc
+
+
+@dataclass(frozen=True)
+class Box:
+    """The paper's box scheme (trapezoidal rule between nodes), second order in ds."""
+
+    name = "box"
+    points_per_interval = 1
+
+    def n_nodes(self, n_points: int) -> int:
+        """Unknown nodes among the model's ``n_points``: all of them."""
+        return n_points
+
+    def interval(self, model: LineModel) -> float:
+        """h (m), the length of one interval between unknown nodes."""
+        return model.grid.ds
+
+    def system(self, model: LineModel, y: np.ndarray, td: TimeDerivatives, F: np.ndarray,
+               J: np.ndarray, R: np.ndarray, A: np.ndarray, B: np.ndarray,
+               jacobian: bool) -> None:  # fmt: skip
+        """R (and if ``jacobian`` A, B) at the points y [n, 6]; F, J [n, 6(, 6)] are filled."""
+        model.rhs_into(y, td, F, J if jacobian else None)
+        box_system(y, F, J, model.grid.ds, R, A, B, jacobian)
+
+    def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
+        """The update of all points from the nodes' update z: z itself."""
+        return z
+
+    def positions(self, theta: np.ndarray, ds: float) -> np.ndarray:
+        """Offsets [n, 2] (paper frame, m) of the points from the rod tip, from the tangent
+        angles theta [n] (rad) at spacing ds (m): X_j+1 = X_j + ds a1(mean theta), which keeps
+        every chord exactly ds long."""
+        mid = 0.5 * (theta[1:] + theta[:-1])
+        steps = ds * np.stack((np.sin(mid), -np.cos(mid)), -1)
+        return np.vstack((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
+
+
+@dataclass(frozen=True)
+class HermiteSimpson:
+    """Hermite-Simpson (Lobatto IIIA) collocation, fourth order in ds; one midpoint per interval."""
+
+    name = "hermite_simpson"
+    points_per_interval = 2
+
+    def n_nodes(self, n_points: int) -> int:
+        """Unknown nodes among the model's ``n_points`` (odd): the even points."""
+        if n_points % 2 == 0:
+            raise ValueError(f"Hermite-Simpson needs an odd number of points, got {n_points}")
+        return (n_points + 1) // 2
+
+    def interval(self, model: LineModel) -> float:
+        """h (m): two of the model grid's spacings, node to node."""
+        return 2.0 * model.grid.ds
+
+    def system(self, model: LineModel, y: np.ndarray, td: TimeDerivatives, F: np.ndarray,
+               J: np.ndarray, R: np.ndarray, A: np.ndarray, B: np.ndarray,
+               jacobian: bool) -> None:  # fmt: skip
+        """Place the midpoints of y [2 nn - 1, 6] from its nodes, then R (and A, B)."""
+        h = self.interval(model)
+        jac = J if jacobian else None
+        model.rhs_into(y, td, F, jac, points=_NODES)
+        simpson_midpoints(y, F, h)
+        model.rhs_into(y, td, F, jac, points=_MIDPOINTS)
+        simpson_system(y, F, J, h, R, A, B, jacobian)
+
+    def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
+        """The update of every point, midpoints linearised (:func:`simpson_spread`)."""
+        simpson_spread(z, J, h, dy)
+        return dy
+
+    def positions(self, theta: np.ndarray, ds: float) -> np.ndarray:
+        """Offsets [2 nn - 1, 2] (paper frame, m) of the points from the rod tip, from the
+        tangent angles theta [2 nn - 1] (rad) at point spacing ds (m), to the scheme's order:
+        dX/ds = a1(theta) by Simpson's rule node to node and the cubic Hermite midpoint."""
+        h = 2.0 * ds
+        a1 = np.stack((np.sin(theta), -np.cos(theta)), -1)
+        steps = h / 6.0 * (a1[:-2:2] + 4.0 * a1[1::2] + a1[2::2])
+        out = np.zeros((theta.shape[0], 2))
+        out[2::2] = np.cumsum(steps, axis=0)
+        out[1::2] = 0.5 * (out[:-2:2] + out[2::2]) + h / 8.0 * (a1[:-2:2] - a1[2::2])
+        return out
+
+
+Discretisation = Box | HermiteSimpson
+DISCRETISATIONS: dict[str, Discretisation] = {"box": Box(), "hermite_simpson": HermiteSimpson()}
