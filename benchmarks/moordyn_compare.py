@@ -23,7 +23,8 @@ line has no internal damping (BA 0; ``--ba`` changes it), as flycast_ros has nei
 with dt = 5e-5 s at 100 segments, scaled with the segment length. MoorDyn's frame (z up,
 line along -X at Z = -50 m) becomes REP-103 by z -> z + 50.
 
-flycast_ros runs the scenario's defaults (block solver, BDF2, fixed 0.2 ms steps) at each ds.
+flycast_ros runs the scenario's defaults (block solver, Hermite-Simpson in s, BDF2, fixed
+0.2 ms steps) at each ds.
 Reported: wall and CPU time (both codes single-threaded; OMP/OPENBLAS threads set to 1
 before numpy is imported), real-time factor 1.2 s / wall, the fly at 0.5 s and 0.8 s, the
 rod-tip tension at 0.25 s (MoorDyn: GetLineNodeTen of the tip node), the largest distance
@@ -265,7 +266,9 @@ def run_flycast(ds: float) -> Run:
     dt = f"{steps}, {solver['time_scheme']} ({res.step_t.size} steps)"
     window = (res.step_t >= T_TENSION - 0.01 - 1e-12) & (res.step_t <= T_TENSION + 0.01 + 1e-12)
     j = int(np.argmax(res.step_tip_tension))
-    return Run(f"flycast_ros ({solver['method']})", f"ds {ds:g} m, {res.s.size} nodes", dt,
+    nodes = sim.solver.discretisation.n_nodes(res.s.size)
+    resolution = f"ds {ds:g} m, {nodes} nodes, {solver['discretisation']}"
+    return Run(f"flycast_ros ({solver['method']})", resolution, dt,
                res.wall_time,
                cpu, res.s, lines, float(res.tension[i, 0]),
                peak_tension=float(res.step_tip_tension[j]), t_peak=float(res.step_t[j]),

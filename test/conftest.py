@@ -3,7 +3,7 @@
 import numpy as np
 
 from flycast_ros.config.scenario import build_simulator, load_scenario_dict
-from flycast_ros.core.model import KAPPA, THETA, V1, V2, to_inertial
+from flycast_ros.core.model import KAPPA, inertial_velocity
 from flycast_ros.core.rod_tip import HeldStill
 from flycast_ros.core.simulation import Simulator
 
@@ -42,7 +42,8 @@ def mechanical_energy(sim: Simulator) -> float:
     grid, y = sim.model.grid, sim.y
     g = sim.model.environment.g_effective
     w = trapezoid_weights(grid.s.size, grid.ds)
-    vel = to_inertial(y[:, THETA], y[:, [V1, V2]])
+    vel = np.empty((y.shape[0], 2))
+    inertial_velocity(y, vel)
     pos = sim.positions()
     m_fly = sim.model.fly.mass
     energy = 0.5 * np.sum(w * grid.mass_per_length * np.sum(vel**2, axis=1))

@@ -10,7 +10,6 @@ so this module is independent of the time discretisation and of the solver.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numba
@@ -27,21 +26,6 @@ JACOBIAN_PATTERN = (
     (KAPPA, THETA), (KAPPA, KAPPA), (KAPPA, F2), (F1, V1), (F1, THETA), (F1, KAPPA),
     (F1, F2), (F2, V2), (F2, THETA), (F2, KAPPA), (F2, F1),
 )  # fmt: skip
-
-
-def rotation(theta: np.ndarray) -> np.ndarray:
-    """L(theta) of eq. (1), shape [..., 2, 2]: local components = L @ inertial components."""
-    s, c = np.sin(theta), np.cos(theta)
-    return np.stack((np.stack((s, -c), -1), np.stack((c, s), -1)), -2)
-
-
-def to_inertial(theta: np.ndarray, vec: np.ndarray) -> np.ndarray:
-    """Inertial components [..., 2] of local vectors ``vec`` [..., 2]: L^T vec (eq. 48)."""
-    s, c = np.sin(theta), np.cos(theta)
-    out = np.empty(np.broadcast_shapes(np.shape(theta) + (2,), vec.shape))
-    out[..., 0] = s * vec[..., 0] + c * vec[..., 1]
-    out[..., 1] = s * vec[..., 1] - c * vec[..., 0]
-    return out
 
 
 @dataclass(frozen=True)
@@ -63,11 +47,9 @@ class LineModel:
         object.__setattr__(self, "_k_n", 0.5 * rho_air * g.diameter * self.material.drag_normal)
         object.__setattr__(self, "_weight", g.mass_per_length * self.environment.g_effective)
         object.__setattr__(self, "_gamma_fly", self.fly.gamma(rho_air))
-        # Section properties per node in the order of rhs_nodes, and their views at the
-        # points a collocation scheme evaluates in turn (see rhs_into).
-        properties = (g.mass_per_length, g.bending_stiffness, g.bending_stiffness_ds,
-                      g.rotary_inertia, self._k_t, self._k_n, self._weight)  # fmt: skip
-        object.__setattr__(self, "_properties", {(None, None, None): properties})
+        sections = (g.mass_per_length, g.bending_stiffness, g.bending_stiffness_ds,
+                    g.rotary_inertia, self._k_t, self._k_n, self._weight)  # fmt: skip
+        object.__setattr__(self, "_sections", sections)
 
     @property
     def n_nodes(self) -> int:
@@ -89,29 +71,24 @@ class LineModel:
         return F, J
 
     def rhs_into(
-        self,
-        y: np.ndarray,
-        td: TimeDerivatives,
-        F: np.ndarray,
-        J: np.ndarray | None = None,
-        points: slice = slice(None),
+        self, y: np.ndarray, td: TimeDerivatives, F: np.ndarray, J: np.ndarray | None = None
     ) -> None:
-        """:meth:`rhs` written into caller-owned buffers: F [nn, 6] and, if given, J [nn, 6, 6],
-        at the grid ``points`` only (all by default; a collocation scheme that needs some
-        points before it can place the others evaluates them in turn).
+        """:meth:`rhs` written into caller-owned buffers: F [nn, 6] and, if given, J [nn, 6, 6].
 
         Only the structurally non-zero entries of J are written (17 per node, listed in
         :data:`JACOBIAN_PATTERN`); the caller keeps the others at zero, so a buffer zeroed once
         can be reused from call to call.
         """
-        key = (points.start, points.stop, points.step)  # slices are not hashable before 3.12
-        props = self._properties.get(key)
-        if props is None:
-            every = self._properties[None, None, None]
-            props = self._properties[key] = tuple(a[points] for a in every)
-        p, jac = points, J is not None
-        rhs_nodes(y[p], td.c, td.omega_const[p], td.alpha_const[p], td.accel_const[p], *props,
-                  F[p], J[p] if jac else _NO_JACOBIAN, jac)  # fmt: skip
+        jac = J is not None
+        rhs_nodes(y, td.c, td.omega_const, td.alpha_const, td.accel_const, *self.section_arrays,
+                  F, J if jac else _NO_JACOBIAN, jac)  # fmt: skip
+
+    @property
+    def section_arrays(self) -> tuple[np.ndarray, ...]:
+        """The per-node arguments of :func:`rhs_nodes` after the time rates, each [nn]: mass
+        per length, EJ, EJ', rotary inertia, the drag factors k_t, k_n and the weight per
+        length (for a discretisation that calls the kernel itself)."""
+        return self._sections
 
     def rod_tip_condition(self, y0: np.ndarray, tip_velocity: np.ndarray):
         """Residual [3] and Jacobian [3, 6] of the hinged rod tip, eqs. (36)-(38).
@@ -119,50 +96,73 @@ class LineModel:
         ``tip_velocity`` [2] is the rod tip's inertial velocity (paper frame); its local
         components g = L(theta(0)) V depend on the unknown theta(0).
         """
-        v1, v2, theta, kappa = y0[:4].tolist()  # scalars as floats: math is cheaper here
-        sin, cos = math.sin(theta), math.cos(theta)
-        w1, w2 = tip_velocity.tolist()
-        g1, g2 = sin * w1 - cos * w2, cos * w1 + sin * w2  # L(theta) V, eq. (1)
-        r = np.array([v1 - g1, v2 - g2, kappa])
-        C = np.zeros((3, N_UNKNOWNS))
-        C[0, V1], C[0, THETA] = 1.0, -g2  # d g1/d theta = g2
-        C[1, V2], C[1, THETA] = 1.0, g1  # d g2/d theta = -g1
-        C[2, KAPPA] = 1.0
-        return r, C
+        return rod_tip_condition(y0, tip_velocity)
 
     def fly_condition(self, yl: np.ndarray, td: TimeDerivatives):
         """Residual [3] and Jacobian [3, 6] of the fly at s = l, eqs. (39)-(41).
 
         Without a fly (mass and drag zero) they reduce to a free end, f1 = f2 = kappa = 0.
         """
-        m, gam, grav = self.fly.mass, self._gamma_fly, self.environment.g_effective
-        v1, v2, theta, kappa, f1, f2 = yl.tolist()  # scalars as floats: math is cheaper here
-        sin, cos = math.sin(theta), math.cos(theta)
-        q1, q2 = td.accel_const[-1].tolist()
-        p1, p2 = sin * q1 - cos * q2, cos * q1 + sin * q2
-        speed = math.hypot(v1, v2)
-        r = np.array(
-            [
-                m * (td.c * v1 + p1) - m * grav * sin + gam * speed * v1 + f1,  # (39)
-                m * (td.c * v2 + p2) - m * grav * cos + gam * speed * v2 + f2,  # (40)
-                kappa,  # (41)
-            ]
-        )
-        inv = 1.0 / speed if speed > 0 else 0.0
-        C = np.zeros((3, N_UNKNOWNS))
-        C[0, V1] = m * td.c + gam * (speed + v1 * v1 * inv)
-        C[0, V2] = gam * v1 * v2 * inv
-        C[0, THETA] = m * p2 - m * grav * cos
-        C[0, F1] = 1.0
-        C[1, V1] = gam * v1 * v2 * inv
-        C[1, V2] = m * td.c + gam * (speed + v2 * v2 * inv)
-        C[1, THETA] = -m * p1 + m * grav * sin
-        C[1, F2] = 1.0
-        C[2, KAPPA] = 1.0
-        return r, C
+        return fly_condition(yl, td.c, td.accel_const[-1], self.fly.mass, self._gamma_fly,
+                             self.environment.g_effective)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def rod_tip_condition(y0, tip_velocity):  # pragma: no cover - compiled
+    """:meth:`LineModel.rod_tip_condition` of y0 [6] and the rod tip's velocity [2]."""
+    v1, v2, theta, kappa = y0[V1], y0[V2], y0[THETA], y0[KAPPA]
+    sin, cos = np.sin(theta), np.cos(theta)
+    w1, w2 = tip_velocity[0], tip_velocity[1]
+    g1, g2 = sin * w1 - cos * w2, cos * w1 + sin * w2  # L(theta) V, eq. (1)
+    r = np.array([v1 - g1, v2 - g2, kappa])
+    C = np.zeros((3, N_UNKNOWNS))
+    C[0, V1], C[0, THETA] = 1.0, -g2  # d g1/d theta = g2
+    C[1, V2], C[1, THETA] = 1.0, g1  # d g2/d theta = -g1
+    C[2, KAPPA] = 1.0
+    return r, C
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def fly_condition(yl, c, accel_const, m, gam, grav):  # pragma: no cover - compiled
+    """:meth:`LineModel.fly_condition` of yl [6]: ``c`` (1/s) and ``accel_const`` [2] the
+    fly end's time rates (:class:`~flycast_ros.core.time_scheme.TimeDerivatives`), m the
+    fly's mass (kg), gam its drag factor (kg/m), grav the gravity used (m/s^2)."""
+    v1, v2, theta, kappa, f1, f2 = yl[V1], yl[V2], yl[THETA], yl[KAPPA], yl[F1], yl[F2]
+    sin, cos = np.sin(theta), np.cos(theta)
+    q1, q2 = accel_const[0], accel_const[1]
+    p1, p2 = sin * q1 - cos * q2, cos * q1 + sin * q2
+    speed = np.hypot(v1, v2)
+    r = np.array([
+        m * (c * v1 + p1) - m * grav * sin + gam * speed * v1 + f1,  # (39)
+        m * (c * v2 + p2) - m * grav * cos + gam * speed * v2 + f2,  # (40)
+        kappa,  # (41)
+    ])  # fmt: skip
+    inv = 1.0 / speed if speed > 0 else 0.0
+    C = np.zeros((3, N_UNKNOWNS))
+    C[0, V1] = m * c + gam * (speed + v1 * v1 * inv)
+    C[0, V2] = gam * v1 * v2 * inv
+    C[0, THETA] = m * p2 - m * grav * cos
+    C[0, F1] = 1.0
+    C[1, V1] = gam * v1 * v2 * inv
+    C[1, V2] = m * c + gam * (speed + v2 * v2 * inv)
+    C[1, THETA] = -m * p1 + m * grav * sin
+    C[1, F2] = 1.0
+    C[2, KAPPA] = 1.0
+    return r, C
 
 
 _NO_JACOBIAN = np.zeros((1, N_UNKNOWNS, N_UNKNOWNS))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def inertial_velocity(y, out):  # pragma: no cover - compiled
+    """Inertial velocities out [nn, 2] (paper frame, m/s) of the nodes' local (v1, v2) in
+    y [nn, 6]: L(theta)^T v, eq. (48) (compiled: one pass)."""
+    for j in range(y.shape[0]):
+        sin, cos = np.sin(y[j, THETA]), np.cos(y[j, THETA])
+        v1, v2 = y[j, V1], y[j, V2]
+        out[j, 0] = sin * v1 + cos * v2
+        out[j, 1] = sin * v2 - cos * v1
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

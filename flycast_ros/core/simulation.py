@@ -10,9 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+import numba
 import numpy as np
 
-from flycast_ros.core.model import F1, F2, KAPPA, THETA, V1, V2, LineModel, to_inertial
+from flycast_ros.core.model import F1, F2, KAPPA, THETA, LineModel, inertial_velocity
 from flycast_ros.core.rod_tip import RodTipMotion
 from flycast_ros.core.schedule import StepOutcome
 from flycast_ros.core.solvers.collocation import Discretisation
@@ -23,6 +24,28 @@ from flycast_ros.core.time_scheme import (
     TimeDerivatives,
     TimeScheme,
 )
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _all_finite(y):  # pragma: no cover - compiled
+    """Whether every entry of y [nn, 6] is finite (compiled: no temporaries)."""
+    for j in range(y.shape[0]):
+        for p in range(y.shape[1]):
+            if not np.isfinite(y[j, p]):
+                return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _velocity_and_differences(y, theta_pred, vel_pred, vel):  # pragma: no cover - compiled
+    """The inertial velocity vel [nn, 2] of the solution y [nn, 6] (:func:`inertial_velocity`),
+    and its largest differences from the predictor: in theta (rad) and in velocity (m/s)."""
+    inertial_velocity(y, vel)
+    theta_err, vel_err = 0.0, 0.0
+    for j in range(y.shape[0]):
+        theta_err = max(theta_err, abs(y[j, THETA] - theta_pred[j]))
+        vel_err = max(vel_err, np.hypot(vel[j, 0] - vel_pred[j, 0], vel[j, 1] - vel_pred[j, 1]))
+    return theta_err, vel_err
 
 
 class SolverFailure(RuntimeError):
@@ -52,7 +75,10 @@ class Schedule(Protocol):
 
 def rep_to_paper(vec: np.ndarray) -> np.ndarray:
     """REP-103 (x forward, z up) components [..., 2] to the paper's (e1 down, e2 backward)."""
-    return np.stack((-vec[..., 1], -vec[..., 0]), -1)
+    out = np.empty(np.shape(vec))
+    out[..., 0] = np.negative(vec[..., 1])
+    out[..., 1] = np.negative(vec[..., 0])
+    return out
 
 
 def paper_to_rep(vec: np.ndarray) -> np.ndarray:
@@ -220,13 +246,11 @@ class Simulator:
     def _attempt(self, rod_tip: RodTipMotion, dt: float) -> _Attempt:
         td, v_tip, guess, theta_pred, vel_pred = self.step_inputs(rod_tip, dt)
         result = self.solver.solve(self.model, td, v_tip, guess)
-        if not (result.converged and np.all(np.isfinite(result.y))):
+        if not (result.converged and _all_finite(result.y)):
             result.converged = False
             return _Attempt(result, v_tip, td, None, np.inf, np.inf)
-        y = result.y
-        vel = to_inertial(y[:, THETA], y[:, [V1, V2]])
-        theta_err = float(np.max(np.abs(y[:, THETA] - theta_pred)))
-        vel_err = float(np.max(np.hypot(*(vel - vel_pred).T)))
+        vel = np.empty((result.y.shape[0], 2))
+        theta_err, vel_err = _velocity_and_differences(result.y, theta_pred, vel_pred, vel)
         return _Attempt(result, v_tip, td, vel, theta_err, vel_err)
 
     def _commit(self, attempt: _Attempt, dt: float) -> None:
@@ -249,8 +273,7 @@ class Simulator:
 
     def end_velocities(self) -> np.ndarray:
         """Inertial velocities [2, 2] of the rod-tip end and of the fly end, REP-103 (x, z), m/s."""
-        ends = self.y[[0, -1]]
-        return paper_to_rep(to_inertial(ends[:, THETA], ends[:, [V1, V2]]))
+        return paper_to_rep(self.history.velocity[[0, -1]])  # the current level's
 
     def snapshot(self) -> LineSnapshot:
         """The current line state in REP-103."""

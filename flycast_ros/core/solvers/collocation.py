@@ -23,11 +23,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from flycast_ros.core.model import LineModel
+from flycast_ros.core.model import LineModel, rhs_nodes
 from flycast_ros.core.time_scheme import TimeDerivatives
 
 _N = 6
-_NODES, _MIDPOINTS = slice(0, None, 2), slice(1, None, 2)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -98,6 +97,31 @@ def simpson_spread(z, J, h, dy):  # pragma: no cover - compiled
             dy[2 * j + 1, i] = acc
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def box_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, h, R, A, B,
+                 jacobian):  # fmt: skip  # pragma: no cover - compiled
+    """F (and J) of :func:`~flycast_ros.core.model.rhs_nodes` at every node, then
+    :func:`box_system`: one compiled call per evaluation (the rates and section arrays as
+    rhs_nodes takes them)."""
+    rhs_nodes(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, jacobian)
+    box_system(y, F, J, h, R, A, B, jacobian)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def simpson_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, h, R, A,
+                     B, jacobian):  # fmt: skip  # pragma: no cover - compiled
+    """F (and J) at the nodes (even points), the midpoints placed from them
+    (:func:`simpson_midpoints`), F (and J) there, then :func:`simpson_system`: one compiled
+    call per evaluation (arguments as :func:`box_evaluate`, on all 2 nn - 1 points)."""
+    n, m = slice(0, None, 2), slice(1, None, 2)
+    rhs_nodes(y[n], c, omega[n], alpha[n], accel[n], mu[n], ej[n], ejs[n], rot[n], k_t[n],
+              k_n[n], w[n], F[n], J[n], jacobian)  # fmt: skip
+    simpson_midpoints(y, F, h)
+    rhs_nodes(y[m], c, omega[m], alpha[m], accel[m], mu[m], ej[m], ejs[m], rot[m], k_t[m],
+              k_n[m], w[m], F[m], J[m], jacobian)  # fmt: skip
+    simpson_system(y, F, J, h, R, A, B, jacobian)
+
+
 @dataclass(frozen=True)
 class Box:
     """The paper's box scheme (trapezoidal rule between nodes), second order in ds."""
@@ -117,8 +141,8 @@ class Box:
                J: np.ndarray, R: np.ndarray, A: np.ndarray, B: np.ndarray,
                jacobian: bool) -> None:  # fmt: skip
         """R (and if ``jacobian`` A, B) at the points y [n, 6]; F, J [n, 6(, 6)] are filled."""
-        model.rhs_into(y, td, F, J if jacobian else None)
-        box_system(y, F, J, model.grid.ds, R, A, B, jacobian)
+        box_evaluate(y, td.c, td.omega_const, td.alpha_const, td.accel_const,
+                     *model.section_arrays, F, J, model.grid.ds, R, A, B, jacobian)  # fmt: skip
 
     def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
         """The update of all points from the nodes' update z: z itself."""
@@ -154,12 +178,9 @@ class HermiteSimpson:
                J: np.ndarray, R: np.ndarray, A: np.ndarray, B: np.ndarray,
                jacobian: bool) -> None:  # fmt: skip
         """Place the midpoints of y [2 nn - 1, 6] from its nodes, then R (and A, B)."""
-        h = self.interval(model)
-        jac = J if jacobian else None
-        model.rhs_into(y, td, F, jac, points=_NODES)
-        simpson_midpoints(y, F, h)
-        model.rhs_into(y, td, F, jac, points=_MIDPOINTS)
-        simpson_system(y, F, J, h, R, A, B, jacobian)
+        simpson_evaluate(y, td.c, td.omega_const, td.alpha_const, td.accel_const,
+                         *model.section_arrays, F, J, self.interval(model), R, A, B,
+                         jacobian)  # fmt: skip
 
     def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
         """The update of every point, midpoints linearised (:func:`simpson_spread`)."""
