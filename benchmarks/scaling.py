@@ -1,6 +1,7 @@
 """Cost of one Newton iteration and one step of a solver against the node count.
 
     .venv/bin/python benchmarks/scaling.py [--nodes 200 400 ... 3000] [--at 0.705] [--repeat 20]
+        [--discretisation box|hermite_simpson] [--out scaling.md]
 
 For each node count the benchmark cast is run once up to ``--at`` (just after the stop, the
 line's hardest phase), the next step's inputs (time rates, rod-tip velocity, predictor
@@ -26,12 +27,15 @@ import numpy as np  # noqa: E402
 from flycast_ros.config.scenario import build_simulator, load_scenario  # noqa: E402
 
 
-def frozen_step(nn: int, at: float, solver: str):
-    """The simulator after the cast's steps up to ``at`` and the inputs of its next step."""
+def frozen_step(nn: int, at: float, solver: str, discretisation: str = "box"):
+    """The simulator after the cast's steps up to ``at`` and the inputs of its next step
+    (``nn`` nodes; Hermite-Simpson adds a midpoint between every two)."""
     length = 5.0
     scenario = load_scenario(
-        _common.BENCHMARK, {"solver.ds": length / (nn - 1), "solver.method": solver}
-    )
+        _common.BENCHMARK,
+        {"solver.ds": length / (nn - 1), "solver.method": solver,
+         "solver.discretisation": discretisation},
+    )  # fmt: skip
     sim = build_simulator(scenario)
     sim.advance_to(at, scenario.rod_tip)
     dt = sim.next_dt(scenario.rod_tip)
@@ -47,10 +51,12 @@ def main() -> None:
     parser.add_argument("--at", type=float, default=0.705, help="time of the frozen step, s")
     parser.add_argument("--repeat", type=int, default=20)
     parser.add_argument("--solver", default="block", choices=("block", "banded", "shooting"))
+    parser.add_argument("--discretisation", default="box", choices=("box", "hermite_simpson"))
+    parser.add_argument("--out", default="scaling.md")
     args = parser.parse_args()
     rows = []
     for nn in args.nodes:
-        sim, td, v_tip, guess, dt = frozen_step(nn, args.at, args.solver)
+        sim, td, v_tip, guess, dt = frozen_step(nn, args.at, args.solver, args.discretisation)
         model = sim.model
         solver = sim.solver
         if hasattr(solver, "reuse_factors"):
@@ -73,9 +79,10 @@ def main() -> None:
                 res = reuse.solve(model, td, v_tip, guess)
                 times.append((time.perf_counter() - t0) / res.iterations)
             chord = min(times)
-        rows.append((model.n_nodes, sim.time, dt, its, result.converged, wall, cpu, chord))
+        nodes = solver.discretisation.n_nodes(model.n_nodes)
+        rows.append((nodes, sim.time, dt, its, result.converged, wall, cpu, chord))
         print(
-            f"nn={model.n_nodes}: t={sim.time:.4f} s dt={dt:.2e} s, {its} iterations, "
+            f"nn={nodes}: t={sim.time:.4f} s dt={dt:.2e} s, {its} iterations, "
             f"{1e3 * wall:.3f} ms/step, {1e3 * wall / its:.3f} ms/iteration (wall, best of "
             f"{args.repeat}); median {1e3 * np.median(walls):.3f} ms/step",
             flush=True,
@@ -89,7 +96,8 @@ def main() -> None:
         for name, v in (("step", step), ("iteration", per_it), ("iteration_cpu", cpu_it))
     }
     lines = [
-        f"Solver: {args.solver}. {_common.machine()}.",
+        f"Solver: {args.solver}, discretisation in s: {args.discretisation} (nodes: the "
+        f"unknowns' nodes). {_common.machine()}.",
         "",
         f"One step just after the stop (the cast run up to t = {args.at} s at each node "
         f"count, then the next step solved {args.repeat} times from the same inputs; "
@@ -119,7 +127,8 @@ def main() -> None:
         )
     table = "\n".join(lines) + "\n"
     print(table)
-    _common.write("scaling.md", f"{args.solver} solver: cost against node count", table)
+    _common.write(args.out, f"{args.solver} solver ({args.discretisation}): cost against node "
+                  "count", table)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -46,6 +46,7 @@ def main() -> None:
             print(f"tolerance {tol}: failed ({exc})")
             continue
         runs[tol] = res
+        solver = scenario.values["solver"]
         print(f"tolerance {tol}: {res.step_t.size} steps, {int(res.step_iterations.sum())} "
               f"iterations, wall {res.wall_time:.2f} s", flush=True)  # fmt: skip
     ref_tol = args.tolerances[0]
@@ -54,8 +55,9 @@ def main() -> None:
     max_it = max(int(r.step_iterations.max()) for r in runs.values())
     head = " | ".join(str(k) for k in range(1, max_it + 1))
     lines = [
-        f"Benchmark cast, banded solver, ds = {args.ds} m ({ref.s.size} nodes), scenario "
-        f"schedule{'; ' + ', '.join(f'{k}={v}' for k, v in extra.items()) if extra else ''}. "
+        f"Benchmark cast, {solver['method']} solver, {solver['discretisation']} in s, ds = "
+        f"{args.ds} m ({ref.s.size} points), scenario schedule"
+        f"{'; ' + ', '.join(f'{k}={v}' for k, v in extra.items()) if extra else ''}. "
         f"{_common.machine()}.",
         "",
         f"Line difference: the largest distance between a run's nodes and the reference's "

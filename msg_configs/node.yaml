@@ -16,7 +16,7 @@ flycast_node:
     # (from the scenario), the solver alone at several times real time. It is a preview:
     # before the stop the line is within a few cm of the converged cast, but after it the
     # loop is 1.6 m off at 0.94 s (benchmarks/results/accuracy_cost.md; converged answers
-    # need Hermite-Simpson at ds 2 cm and 0.2 ms steps, about 0.25x real time: flycast_sim's
+    # need Hermite-Simpson at ds 2 cm and 0.2 ms steps, about 0.3x real time: flycast_sim's
     # defaults).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
