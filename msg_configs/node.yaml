@@ -18,6 +18,10 @@ flycast_node:
     # loop is 1.6 m off at 0.94 s (benchmarks/results/accuracy_cost.md; converged answers
     # need Hermite-Simpson at ds 2 cm and 0.2 ms steps, about 0.3x real time: flycast_sim's
     # defaults).
+    # A finer preview for a faster machine: scenario: {solver: {discretisation: hermite_simpson,
+    # time_scheme: bdf2}, schedule: {dt: 0.001}} is 56 cm off at 0.94 s and its rod-tip
+    # force 0.5 % (against 5 %), but the solver alone runs at only 2x real time here: the
+    # node took 78 % of a core and just kept up (benchmarks/node_e2e.py with those --set).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
       solver: {ds: 0.05}

@@ -12,8 +12,10 @@ def pytest_sessionstart(session) -> None:
     """Compile the core's numba kernels once, into numba's on-disk cache, before any test:
     nodes that tests start in other processes then load them instead of compiling (some
     15 s) under a test's deadline."""
-    for method in ("block", "banded"):
-        sim = build_simulator(load_scenario_dict({"solver": {"ds": 0.5, "method": method}}))
+    for method, discretisation in (("block", "box"), ("block", "hermite_simpson"),
+                                   ("banded", "box")):  # fmt: skip
+        solver = {"ds": 0.5, "method": method, "discretisation": discretisation}
+        sim = build_simulator(load_scenario_dict({"solver": solver}))
         sim.step(HeldStill())
 
 
