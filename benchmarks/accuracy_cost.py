@@ -19,7 +19,8 @@ Method
    - tension: the RMS over 0..1.13 s (1 ms grid, linear interpolation of every accepted
      step) of the rod-tip tension difference, relative to the reference's peak rod-tip
      tension.
-   A candidate meets the accuracy target with position error <= 2 cm and tension error
+   A candidate meets the accuracy target when its position error plus the reference's own
+   (:func:`reference_uncertainty`) is <= 2 cm and its tension error plus the reference's is
    <= 5 %; the target of issue 5 is then a real-time factor >= 3 for the cheapest of them.
    After about 1.0 s the rod-tip tension carries a chatter above 1 kHz whose size is set by
    the time step (the scheme's damping), not converged at any dt here; a last column
@@ -82,8 +83,14 @@ CANDIDATES = (
     + [{"solver.ds": 0.0033, **_BDF2, **_fixed(2e-4), "solver.method": "banded"}]
     + [{"solver.ds": 0.05, **_HS, **_BDF2, **_fixed(dt)} for dt in (1e-3, 5e-4)]
     + [{"solver.ds": 0.02, **_HS, **_BDF2, **_fixed(dt)} for dt in (4e-4, 1e-4)]
-    + [{"solver.ds": ds, **_HS, **_BDF2, **_fixed(2e-4)} for ds in (0.04, 0.03, 0.02, 0.01)]
+    + [{"solver.ds": ds, **_HS, **_BDF2, **_fixed(2e-4)}
+       for ds in (0.04, 0.03, 0.025, 0.02, 0.01)]
+    + [{"solver.ds": 0.02, **_HS, **_BDF2, **_fixed(2.5e-4)}]
     + [{"solver.ds": 0.02, **_HS, **_BDF2, **_ADAPTIVE, **_TIGHT}]
+    + [{"solver.ds": 0.02, **_HS, **_BDF2, **_ADAPTIVE, "schedule.theta_tolerance": th,
+        "schedule.velocity_tolerance": v} for th, v in ((0.001, 0.03), (0.001, 0.05))]
+    + [{"solver.ds": 0.02, **_HS, **_BDF2, "schedule.type": "paper",
+        "schedule.dt_coarse": 0.002}]  # the paper's transition to dt_fine 0.2 ms at 0.45 s
 )  # fmt: skip
 QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE},
          {"solver.ds": 0.04, **_HS, **_BDF2, **_fixed(2e-4)}]  # fmt: skip
@@ -169,11 +176,24 @@ def mean_tension_error(run_: dict, ref: dict, width: float = MEAN_WINDOW) -> flo
     return float(np.sqrt(np.mean(diff**2)) / peak)
 
 
+def reference_uncertainty(ladder: list[dict]) -> tuple[float, float]:
+    """The reference's own position (m) and tension (fraction of peak) error up to
+    :data:`CONVERGED_UNTIL`, estimated from the ladder: second order in ds and dt, so the
+    reference is off by about a third of its distance from the rung with twice the ds, plus a
+    third of that from the rung with twice the dt."""
+    ref = ladder[-1]
+    position = sum(position_error(rung, ref, CONVERGED_UNTIL) for rung in ladder[:-1]) / 3.0
+    tension = sum(tension_error(rung, ref, CONVERGED_UNTIL) for rung in ladder[:-1]) / 3.0
+    return position, tension
+
+
 def describe(settings: dict) -> str:
     """Short human-readable settings."""
     parts = [f"ds {settings['solver.ds']}", settings.get("solver.time_scheme", "newmark")]
     if settings.get("schedule.type") == "fixed":
         parts.append(f"fixed dt {settings['schedule.dt']}")
+    elif settings.get("schedule.type") == "paper":
+        parts.append(f"paper schedule (dt {settings['schedule.dt_coarse']} to 0.0002 at 0.45 s)")
     else:
         parts.append(f"adaptive (tolerances {settings.get('schedule.theta_tolerance', 0.02)} rad, "
                      f"{settings.get('schedule.velocity_tolerance', 0.5)} m/s)")  # fmt: skip
@@ -185,7 +205,7 @@ def describe(settings: dict) -> str:
 
 def _errors(data: dict, ref: dict) -> tuple[float, float, float, float, float]:
     """(position, tension) errors over the converged span, then over the whole cast, then the
-    error of the tension's 1 ms means over the whole cast."""
+    error of the tension's 10 ms means over the whole cast."""
     return (position_error(data, ref, CONVERGED_UNTIL), tension_error(data, ref, CONVERGED_UNTIL),
             position_error(data, ref), tension_error(data, ref),
             mean_tension_error(data, ref))  # fmt: skip
@@ -262,6 +282,10 @@ def main() -> None:
     ref = ladder[-1]
     lines = [f"{_common.machine()}.", ""]
     lines += _reference_section(ladder, run({**REFERENCE_LADDER[-1], "solver.method": "banded"}))
+    unc_pos, unc_ten = reference_uncertainty(ladder)
+    lines += ["", "The reference's own error up to 0.95 s, from the ladder: "
+              f"{100 * unc_pos:.2f} cm and {100 * unc_ten:.3f} % (added to each candidate's "
+              "error below before it is compared with 2 cm and 5 %)."]  # fmt: skip
     lines += _chatter_section([(describe(s), d) for s, d in zip(REFERENCE_LADDER, ladder,
                                                                  strict=True)]
                               + [(describe(s), run(s)) for s in CHATTER_EXTRA])  # fmt: skip
@@ -276,7 +300,7 @@ def main() -> None:
             continue
         wall = float(data["wall_time"])
         pos, ten, pos_all, ten_all, ten_means = _errors(data, ref)
-        ok = pos <= POSITION_TARGET and ten <= TENSION_TARGET
+        ok = pos + unc_pos <= POSITION_TARGET and ten + unc_ten <= TENSION_TARGET
         rows.append((wall, describe(settings), int(data["nodes"]), data["step_t"].size,
                      f"{wall:.2f}", f"{DURATION / wall:.2f}", f"{100 * pos:.2f}",
                      f"{100 * ten:.2f}", f"{100 * pos_all:.1f}", f"{100 * ten_all:.1f}",
@@ -291,15 +315,16 @@ def main() -> None:
               "| settings | nodes | steps | wall (s) | real-time factor | position error "
               "0.65-0.94 s (cm) | tension error 0-0.95 s (% of peak) | position error "
               "0.65-1.13 s (cm) | tension error 0-1.13 s (%) | 10 ms means 0-1.13 s (%) | "
-              "meets 2 cm and 5 % (to 0.95 s) |",
+              "meets 2 cm and 5 % with the reference's error (to 0.95 s) |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     lines += [f"| {' | '.join(map(str, r[1:-1]))} | {'yes' if r[-1] else 'no'} |" for r in rows]
     met = [r for r in rows if r[-1]]
     lines.append("")
     if met:
         best = met[0]
-        lines.append(f"Cheapest setting meeting 2 cm and 5 % up to 0.95 s: {best[1]}, real-time "
-                     f"factor {best[5]} (target >= 3).")  # fmt: skip
+        lines.append(f"Cheapest setting meeting 2 cm and 5 % up to 0.95 s (with the "
+                     f"reference's own error): {best[1]}, real-time factor {best[5]} "
+                     "(target >= 3).")  # fmt: skip
     else:
         lines.append("No candidate meets 2 cm and 5 % up to 0.95 s.")
     text = "\n".join(lines) + "\n"

@@ -1,7 +1,7 @@
 """flycast_node end to end (issue 5, target 4): the benchmark bag in real time, rerun on.
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/node_e2e.py [--params-file FILE]
-        [--set NAME:=VALUE ...] [--duration SECONDS] [--json FILE]
+        [--set NAME:=VALUE ...] [--duration SECONDS] [--json FILE] [--out NAME]
 
 What it does
 ------------
@@ -31,7 +31,8 @@ What it does
    (``flycast_ros.viz.rerun_log.read_recording``).
 
 Every wait has a deadline (``--timeout``). It prints a markdown table and, when the whole bag
-was replayed, writes it to ``benchmarks/results/node_e2e.md``; ``--json`` writes the numbers
+was replayed, writes it to ``benchmarks/results/node_e2e.md`` (``--out``: another name there,
+for a run with other settings); ``--json`` writes the numbers
 (with every line state's lag). Exit status 0 when the node ran and exited cleanly, line
 states of the cast arrived, none was non-finite and the recording reads back; 1 otherwise
 (the reason on stderr). The targets are reported, not enforced: they depend on the machine
@@ -240,6 +241,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--domain-id", type=int, default=140 + os.getpid() % 10)
     p.add_argument("--timeout", type=float, default=90.0, help="s for the whole run")
     p.add_argument("--json", type=Path, default=None, help="also write the numbers here")
+    p.add_argument("--out", default="node_e2e.md", help="results file in benchmarks/results/")
     p.add_argument("--drive", type=Path, default=None, help=argparse.SUPPRESS)
     return p.parse_args(argv)
 
@@ -440,7 +442,7 @@ def table(s: dict[str, Any]) -> str:
                   f" {s['input_seconds']:.3f} s, published in {s['driver_wall']:.3f} s (at most"
                   f" {_ms(s['driver_max_late'])} ms behind schedule); the node received"
                   f" {s['input_received']}, accepted {s['input_accepted']}", "", ""),
-        ("settings", f"ds {st['ds']:g} m ({s['line_nodes']} nodes), {st['method']} solver,"
+        ("settings", f"ds {st['ds']:g} m ({s['line_nodes']} points), {st['method']} solver,"
                      f" {st['schedule']['type']} schedule ({schedule}); publish_rate"
                      f" {st['publish_rate']:g} Hz, step_budget {st['step_budget']:g}, max_lag"
                      f" {st['max_lag']:g} s; rerun to .rrd at {st['rerun_rate']:g} Hz;"
@@ -545,7 +547,7 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     if args.duration is None:
         _common.write(
-            "node_e2e.md", "flycast_node end to end: the benchmark bag in real time, rerun on",
+            args.out, "flycast_node end to end: the benchmark bag in real time, rerun on",
             f"`{command.strip()}` on {_common.machine()}; {code_version()}; node parameters"
             f" {args.params_file.name}{' ' + ' '.join(args.set) if args.set else ''}."
             f" Method and definitions: the module docstring of benchmarks/node_e2e.py.\n\n"

@@ -50,7 +50,7 @@ def main() -> None:
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     its = int(res.step_iterations.sum())
     print(
-        f"ds={args.ds} nn={sim.model.n_nodes}: {res.step_t.size} steps, {its} Newton iterations, "
+        f"ds={args.ds} points={sim.model.n_nodes}: {res.step_t.size} steps, {its} iterations, "
         f"wall {wall:.2f} s, cpu {cpu:.2f} s (profiled), {1e3 * wall / its:.3f} ms/iteration"
     )
     for key in ("tottime", "cumulative"):

@@ -32,7 +32,7 @@ def main() -> None:
     import yaml
 
     extra = {k: yaml.safe_load(v) for k, _, v in (o.partition("=") for o in args.overrides)}
-    runs = {}
+    runs, solver = {}, {}
     for tol in args.tolerances:
         scenario = load_scenario(
             _common.BENCHMARK, {"solver.ds": args.ds, "solver.tolerance": tol, **extra}

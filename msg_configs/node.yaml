@@ -20,8 +20,9 @@ flycast_node:
     # defaults).
     # A finer preview for a faster machine: scenario: {solver: {discretisation: hermite_simpson,
     # time_scheme: bdf2}, schedule: {dt: 0.001}} is 56 cm off at 0.94 s and its rod-tip
-    # force 0.5 % (against 5 %), but the solver alone runs at only 2x real time here: the
-    # node took 78 % of a core and just kept up (benchmarks/node_e2e.py with those --set).
+    # tension 0.5 % RMS (against 5 %), but the solver alone runs at only 2x real time here:
+    # the node took 79 % of a core and fell 1 % behind (benchmarks/results/
+    # node_e2e_finer_preview.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
       solver: {ds: 0.05}

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from flycast_ros.config.scenario import (
+    DEFAULT_DS,
     ScenarioError,
     build_simulator,
     initial_theta,
@@ -106,3 +107,12 @@ def test_exponents_without_a_dot_or_sign_are_numbers(tmp_path):
     assert scenario.get("line.youngs_modulus") == 5e8
     assert scenario.get("fly.mass") == 1e-4
     assert scenario.get("line.density") == 1200.0
+
+
+def test_ds_defaults_to_the_discretisations_own():
+    """Without solver.ds each discretisation takes its own measured default (DEFAULT_DS)."""
+    assert load_scenario_dict({}).get("solver.ds") == DEFAULT_DS["hermite_simpson"]
+    banded = load_scenario_dict({"solver": {"method": "banded"}})
+    assert banded.get("solver.discretisation") == "box"
+    assert banded.get("solver.ds") == DEFAULT_DS["box"]
+    assert load_scenario_dict({"solver": {"ds": 0.05}}).get("solver.ds") == 0.05

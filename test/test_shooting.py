@@ -30,6 +30,7 @@ from flycast_ros.core.rod_tip import Stroke
 from flycast_ros.core.schedule import AdaptiveSchedule
 from flycast_ros.core.simulation import Simulator, rep_to_paper
 from flycast_ros.core.solvers.banded import BandedSolver
+from flycast_ros.core.solvers.collocation import Box
 from flycast_ros.core.solvers.common import NewtonSettings, interval_residual
 from flycast_ros.core.solvers.shooting import ShootingSolver
 from flycast_ros.core.time_scheme import GeneralizedTrapezoid
@@ -42,6 +43,7 @@ class RecordingSolver:
     """The banded solver, recording the arguments and result of every call while armed."""
 
     name = "banded"
+    discretisation = Box()
 
     def __init__(self) -> None:
         self.inner, self.armed, self.calls = BandedSolver(reuse_factors=False), False, []

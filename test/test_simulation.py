@@ -7,6 +7,7 @@ from flycast_ros.config.scenario import build_simulator, load_scenario_dict
 from flycast_ros.core.schedule import FixedSchedule
 from flycast_ros.core.simulation import SolverFailure
 from flycast_ros.core.solvers.banded import BandedSolver
+from flycast_ros.core.solvers.collocation import Box
 from flycast_ros.core.solvers.common import SolveResult
 
 
@@ -14,6 +15,7 @@ class FlakySolver:
     """Fails (or returns NaN as 'converged') for the first ``failures`` calls, then delegates."""
 
     name = "flaky"
+    discretisation = Box()
 
     def __init__(self, failures: int, nan: bool = False) -> None:
         self.failures, self.nan, self.inner = failures, nan, BandedSolver()
@@ -28,7 +30,9 @@ class FlakySolver:
 
 
 def _sim(solver, max_retries=6):
-    sc = load_scenario_dict({"solver": {"ds": 0.1, "max_retries": max_retries}})
+    sc = load_scenario_dict(
+        {"solver": {"ds": 0.1, "max_retries": max_retries, "discretisation": "box"}}
+    )
     sim = build_simulator(sc)
     sim.solver = solver
     sim.schedule = FixedSchedule(1e-3)

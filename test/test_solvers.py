@@ -12,6 +12,8 @@ import pytest
 
 from flycast_ros.config.scenario import build_simulator, load_scenario_dict
 from flycast_ros.core.cast import run_cast
+from flycast_ros.core.rod_tip import HeldStill
+from flycast_ros.core.simulation import _velocity_and_differences
 from flycast_ros.core.solvers import block
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
@@ -116,10 +118,11 @@ def test_factor_reuse_keeps_the_cast_and_factorises_less(method):
 def test_solvers_converge_from_a_stale_factorisation_of_another_problem():
     """Factors left by another line (same node count) are not used: the result is that of a
     fresh solve."""
-    sc = load_scenario_dict({"solver": {"ds": 0.05, "method": "block"}, "duration": 0.3})
+    box = {"ds": 0.05, "discretisation": "box"}  # both solvers below run the box scheme
+    sc = load_scenario_dict({"solver": box, "duration": 0.3})
     sim = build_simulator(sc)
     sim.advance_to(0.3, sc.rod_tip)
-    other = build_simulator(load_scenario_dict({"solver": {"ds": 0.05}, "line": {"length": 4.0}}))
+    other = build_simulator(load_scenario_dict({"solver": box, "line": {"length": 4.0}}))
     td = sim._step_scheme().derivatives(sim.history, 1e-3)
     tight = NewtonSettings(tolerance=1e-10)
     v_tip = np.array([0.0, -20.0])
@@ -150,3 +153,41 @@ def test_bdf2_rates_are_exact_for_quadratics_on_variable_steps():
         if k >= 3:  # theta_tt differentiates the stored theta_t, exact from the second step on
             np.testing.assert_allclose(td.c**2 * theta + td.alpha_const, [2.0], rtol=1e-6)
         hist = hist.level_after(dt, td, theta, velocity)
+
+
+def test_a_solver_refuses_a_grid_made_for_another_discretisation():
+    """Hermite-Simpson on a box grid would read every other node as a midpoint, and the box
+    scheme on a Hermite-Simpson grid would take midpoints for nodes: both are refused."""
+    hs = build_simulator(load_scenario_dict({"solver": {"ds": 0.5}}))  # block: Hermite-Simpson
+    box = build_simulator(load_scenario_dict({"solver": {"ds": 0.5, "discretisation": "box"}}))
+    assert hs.model.grid.points_per_interval == 2 and box.model.grid.points_per_interval == 1
+    for sim, other in ((hs, box), (box, hs)):
+        td, v_tip, guess, _, _ = other.step_inputs(HeldStill(), 1e-3)
+        with pytest.raises(ValueError, match="point"):
+            sim.solver.solve(other.model, td, v_tip, guess)
+    with pytest.raises(ValueError, match="point"):
+        BandedSolver().solve(hs.model, *hs.step_inputs(HeldStill(), 1e-3)[:3])
+
+
+def test_compiled_kernels_evaluate_the_models_equations():
+    """The discretisations' kernels compile the model's rhs_nodes (and the simulator's its
+    inertial_velocity) into themselves; numba's disk cache does not see a change to a callee
+    in another module, so a stale cache would show here as a difference from the model."""
+    sim = build_simulator(load_scenario_dict({"solver": {"ds": 0.25}}))
+    model, disc = sim.model, sim.solver.discretisation
+    rng = np.random.default_rng(4)
+    n = model.n_nodes
+    y = rng.normal(size=(n, 6))
+    td = BDF2().derivatives(History.at_rest(y[:, 2]), 1e-3)
+    nn = disc.n_nodes(n)
+    F, J = np.empty((n, 6)), np.zeros((n, 6, 6))
+    R, A, B = np.empty((nn - 1, 6)), np.empty((nn - 1, 6, 6)), np.empty((nn - 1, 6, 6))
+    disc.system(model, y, td, F, J, R, A, B, True)  # places the midpoints in y
+    F_model, J_model = model.rhs(y, td)
+    np.testing.assert_array_equal(F, F_model)
+    np.testing.assert_array_equal(J, J_model)
+    vel = np.empty((n, 2))
+    _velocity_and_differences(y, y[:, 2], np.zeros((n, 2)), vel)
+    s, c = np.sin(y[:, 2]), np.cos(y[:, 2])
+    expected = np.stack((s * y[:, 0] + c * y[:, 1], s * y[:, 1] - c * y[:, 0]), -1)
+    np.testing.assert_allclose(vel, expected, rtol=1e-15, atol=1e-15)

@@ -71,7 +71,7 @@ DEFAULTS: dict[str, Any] = {
         "method": "block",  # block (compiled) | banded (LAPACK) | shooting (the paper's)
         # ds, discretisation, time_scheme and schedule: the cheapest settings found within 2 cm
         # and 5 % of the converged benchmark cast (benchmarks/results/accuracy_cost.md)
-        "ds": 0.02,  # m, between nodes
+        "ds": None,  # m, between nodes; null: DEFAULT_DS of the discretisation
         # in s: box (the paper's, 2nd order) | hermite_simpson (4th order, a midpoint per
         # interval; block only) | null: hermite_simpson with block, box with the others
         "discretisation": None,
@@ -106,6 +106,10 @@ CHOICES = {
     "solver.discretisation": (None, "box", "hermite_simpson"),
     "schedule.type": ("fixed", "paper", "adaptive"),
 }
+DEFAULT_DS = {"hermite_simpson": 0.02, "box": 0.0033}
+"""solver.ds (m) when not given, by discretisation, on BDF2's fixed 0.2 ms steps: Hermite-Simpson
+1.2 cm off the converged benchmark cast up to 0.95 s; the box scheme 1.9 cm at the paper's ds
+(with the reference's own 0.24 cm, just over 2 cm: benchmarks/results/accuracy_cost.md)."""
 POSITIVE = {
     "duration", "line.length", "line.youngs_modulus", "line.density", "rod_tip.stroke_time",
     "rod_tip.stop_time", "rod_tip.exponent", "rod_tip.dip_turn_fraction", "solver.ds",
@@ -215,6 +219,8 @@ def load_scenario_dict(
     solver = values["solver"]
     if solver["discretisation"] is None:
         solver["discretisation"] = "hermite_simpson" if solver["method"] == "block" else "box"
+    if solver["ds"] is None:
+        solver["ds"] = DEFAULT_DS[solver["discretisation"]]
     sections = _sections(values)
     _check_geometry(values, sections)
     return Scenario(values, base, _rod_tip(values, base), sections)
@@ -261,7 +267,7 @@ def _check_values(values: dict) -> None:
         if isinstance(default, bool):
             if not isinstance(value, bool):
                 raise ScenarioError(f"{key}: must be true or false, not {value!r}")
-        elif isinstance(default, int | float):
+        elif isinstance(default, int | float) or (key in POSITIVE and value is not None):
             _check_number(key, value)
         elif isinstance(default, str) and not isinstance(value, str):
             raise ScenarioError(f"{key}: must be a string, not {value!r}")

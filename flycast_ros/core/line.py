@@ -93,9 +93,11 @@ NO_FLY = Fly(mass=0.0, drag_coefficient=0.0, radius=0.0)
 
 @dataclass(frozen=True)
 class LineGrid:
-    """Section properties sampled on the nodes s_j = j ds, j = 0..N (s = 0 rod tip, s = l fly).
+    """Section properties sampled on the points s_j = j ds, j = 0..N (s = 0 rod tip, s = l fly).
 
-    Every array has shape [nn] with nn = N + 1.
+    Every array has shape [nn] with nn = N + 1. ``points_per_interval`` grid spacings make one
+    interval of the discretisation in s (2: every other point is a midpoint, for
+    Hermite-Simpson collocation).
     """
 
     s: np.ndarray  # arc length from the rod tip, m
@@ -105,10 +107,11 @@ class LineGrid:
     rotary_inertia: np.ndarray  # I = rho_l J, kg m (eq. 16)
     bending_stiffness: np.ndarray  # E J, N m^2 (eq. 19-20)
     bending_stiffness_ds: np.ndarray  # (E J)' = E pi D^3 D' / 16, N m
+    points_per_interval: int = 1
 
     @property
     def ds(self) -> float:
-        """Spacing of the nodes, m."""
+        """Spacing of the points, m."""
         return float(self.s[1] - self.s[0])
 
     @property
@@ -146,4 +149,5 @@ def make_grid(
         rotary_inertia=material.density * second_moment,
         bending_stiffness=material.youngs_modulus * second_moment,
         bending_stiffness_ds=material.youngs_modulus * np.pi * diameter**3 * d_slope_s / 16,
+        points_per_interval=points_per_interval,
     )

@@ -53,7 +53,7 @@ class LineModel:
 
     @property
     def n_nodes(self) -> int:
-        """Number of nodes nn."""
+        """Number of grid points nn (the nodes, and with Hermite-Simpson the midpoints too)."""
         return self.grid.s.shape[0]
 
     def rhs(self, y: np.ndarray, td: TimeDerivatives, jacobian: bool = True):

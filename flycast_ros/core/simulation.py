@@ -53,7 +53,8 @@ class SolverFailure(RuntimeError):
 
 
 class BoundaryValueSolver(Protocol):
-    """The interface both solvers implement."""
+    """The interface the boundary-value solvers implement: ``discretisation`` says how the
+    points of the model's grid are discretised in s (and integrated to positions)."""
 
     name: str
     discretisation: Discretisation

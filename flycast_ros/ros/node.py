@@ -183,7 +183,7 @@ class FlycastNode(Node):
         self.add_post_set_parameters_callback(self._after_set_parameters)
         snap = self.live.snapshot
         self.get_logger().info(
-            f"line of {snap.s[-1]:.2f} m, {snap.s.size} nodes, scenario "
+            f"line of {snap.s[-1]:.2f} m, {snap.s.size} points, scenario "
             f"{resolve_scenario_file(s.scenario_file)}, rerun {s.rerun_sink!r}; "
             f"waiting for {s.twist_topic}"
         )

@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from flycast_ros.core.model import N_UNKNOWNS, LineModel
-from flycast_ros.core.solvers.collocation import Box, HermiteSimpson
+from flycast_ros.core.solvers.collocation import Box, Discretisation, HermiteSimpson
 from flycast_ros.core.solvers.common import ReusingNewtonSolver
 from flycast_ros.core.time_scheme import TimeDerivatives
 
@@ -150,7 +150,7 @@ class _Workspace:
     """Buffers of one point count: F, J at every point, the intervals' residual and blocks,
     the factors, scratch and the update."""
 
-    discretisation: Box | HermiteSimpson = Box()
+    discretisation: Discretisation = Box()
 
     def __init__(self, n_points: int) -> None:
         nn = self.discretisation.n_nodes(n_points)
@@ -186,7 +186,7 @@ class BlockSolver(ReusingNewtonSolver):
     """
 
     name = "block"
-    discretisation: Box | HermiteSimpson = Box()
+    discretisation: Discretisation = Box()
 
     def workspace_type(self) -> type[_Workspace]:
         """Buffers of the discretisation, :func:`_factorise` and :func:`_solve`."""

@@ -4,8 +4,9 @@ Both couple neighbouring nodes only, so both give the same two-node block struct
 :mod:`~flycast_ros.core.solvers.block` eliminates: on every interval j a residual R_j [6]
 and its blocks A_j = dR_j/dy_j, B_j = dR_j/dy_{j+1} [6, 6].
 
-- :class:`Box`, the paper's scheme (section 4): the trapezoidal rule,
-  ``R_j = y_{j+1} - y_j - h/2 (F_j + F_{j+1})``. Second order in h.
+- :class:`Box`: the trapezoidal rule, ``R_j = y_{j+1} - y_j - h/2 (F_j + F_{j+1})``, the
+  discrete equations of the paper's linearised march (56) (see
+  :mod:`~flycast_ros.core.solvers.shooting`). Second order in h.
 - :class:`HermiteSimpson` (three-stage Lobatto IIIA collocation): every interval has a
   midpoint, ``y_m = (y_j + y_{j+1}) / 2 + h/8 (F_j - F_{j+1})`` (the cubic Hermite
   interpolant), and ``R_j = y_{j+1} - y_j - h/6 (F_j + 4 F(y_m) + F_{j+1})`` (Simpson's rule).
@@ -124,7 +125,7 @@ def simpson_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F
 
 @dataclass(frozen=True)
 class Box:
-    """The paper's box scheme (trapezoidal rule between nodes), second order in ds."""
+    """The box scheme (trapezoidal rule between nodes, as the paper's march), second order in ds."""
 
     name = "box"
     points_per_interval = 1
@@ -132,6 +133,10 @@ class Box:
     def n_nodes(self, n_points: int) -> int:
         """Unknown nodes among the model's ``n_points``: all of them."""
         return n_points
+
+    def check(self, model: LineModel) -> None:
+        """Raise ValueError unless the model's grid was made for this discretisation."""
+        _check_grid(self, model)
 
     def interval(self, model: LineModel) -> float:
         """h (m), the length of one interval between unknown nodes."""
@@ -142,7 +147,8 @@ class Box:
                jacobian: bool) -> None:  # fmt: skip
         """R (and if ``jacobian`` A, B) at the points y [n, 6]; F, J [n, 6(, 6)] are filled."""
         box_evaluate(y, td.c, td.omega_const, td.alpha_const, td.accel_const,
-                     *model.section_arrays, F, J, model.grid.ds, R, A, B, jacobian)  # fmt: skip
+                     *model.section_arrays, F, J, self.interval(model), R, A, B,
+                     jacobian)  # fmt: skip
 
     def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
         """The update of all points from the nodes' update z: z itself."""
@@ -169,6 +175,10 @@ class HermiteSimpson:
         if n_points % 2 == 0:
             raise ValueError(f"Hermite-Simpson needs an odd number of points, got {n_points}")
         return (n_points + 1) // 2
+
+    def check(self, model: LineModel) -> None:
+        """Raise ValueError unless the model's grid was made for this discretisation."""
+        _check_grid(self, model)
 
     def interval(self, model: LineModel) -> float:
         """h (m): two of the model grid's spacings, node to node."""
@@ -201,4 +211,15 @@ class HermiteSimpson:
 
 
 Discretisation = Box | HermiteSimpson
+
+
+def _check_grid(discretisation: Discretisation, model: LineModel) -> None:
+    per = model.grid.points_per_interval
+    if per != discretisation.points_per_interval:
+        raise ValueError(
+            f"{discretisation.name} needs a grid of {discretisation.points_per_interval} "
+            f"point(s) per interval, this model's has {per} (make_grid points_per_interval)"
+        )
+
+
 DISCRETISATIONS: dict[str, Discretisation] = {"box": Box(), "hermite_simpson": HermiteSimpson()}

@@ -1,4 +1,4 @@
-"""What both boundary-value solvers share: the discretisation in s, the stopping rule, results."""
+"""What the boundary-value solvers share: the box residual, the stopping rule, results."""
 
 from __future__ import annotations
 
@@ -82,8 +82,8 @@ def interval_residual(model: LineModel, y: np.ndarray, td: TimeDerivatives, jaco
     """Trapezoidal box scheme in s on every interval: R_j = y_{j+1} - y_j - h/2 (F_j + F_{j+1}).
 
     Returns R [nn-1, 6] and, if ``jacobian``, the blocks dR_j/dy_j and dR_j/dy_{j+1},
-    each [nn-1, 6, 6]. Second-order accurate in ds. Both solvers solve exactly these
-    equations, so they must agree to the Newton tolerance.
+    each [nn-1, 6, 6]. Second-order accurate in ds. All three solvers solve exactly these
+    equations with the box scheme, so they must agree to the Newton tolerance.
     """
     h = model.grid.ds
     if not jacobian:
@@ -179,7 +179,7 @@ def newton_iterate(
 
 
 def cached_workspace(kind: Callable[[int], Any], nn: int) -> Any:
-    """The buffers ``kind(nn)`` of one solver and node count, kept per thread (at most eight
+    """The buffers ``kind(nn)`` of one solver and point count, kept per thread (at most eight
     sets: a live node rebuilt with other settings does not pile them up)."""
     cache = getattr(_LOCAL, "cache", None)
     if cache is None:
@@ -218,6 +218,7 @@ class ReusingNewtonSolver(ABC):
 
         ``tip_velocity`` [2]: the rod tip's inertial velocity (paper frame), m/s.
         """
+        self.discretisation.check(model)
         y = np.array(y_guess, dtype=float)
         ws = cached_workspace(self.workspace_type(), y.shape[0])
         factorise, update = self.linear_algebra(ws, model, td, tip_velocity)
@@ -231,7 +232,7 @@ class ReusingNewtonSolver(ABC):
 
     @abstractmethod
     def workspace_type(self) -> Callable[[int], Any]:
-        """The buffers' class, built from the node count; it has ``factors_of``, the model
+        """The buffers' class, built from the point count; it has ``factors_of``, the model
         whose Jacobian the kept factors are of (None: none)."""
 
     @abstractmethod

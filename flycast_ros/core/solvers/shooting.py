@@ -136,6 +136,7 @@ class ShootingSolver:
         The march kept about 16 - log10 of them digits. ``reason`` on failure: "non-finite"
         (the march overflowed), "singular (...)" (a LAPACK solve failed), "budget".
         """
+        self.discretisation.check(model)
         y = y_guess.copy()
         nn = y.shape[0]
         floors = self.newton.floor_vector()
