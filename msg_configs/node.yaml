@@ -21,7 +21,7 @@ flycast_node:
     # A finer preview for a faster machine: scenario: {solver: {discretisation: hermite_simpson,
     # time_scheme: bdf2}, schedule: {dt: 0.001}} is 56 cm off at 0.94 s and its rod-tip
     # tension 0.5 % RMS (against 5 %), but the solver alone runs at only 2x real time here:
-    # the node took 79 % of a core and fell 1 % behind (benchmarks/results/
+    # the node took 76-79 % of a core at a real-time factor of 0.99-1.00 (benchmarks/results/
     # node_e2e_finer_preview.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
