@@ -17,7 +17,6 @@ from flycast_ros.core.simulation import _velocity_and_differences
 from flycast_ros.core.solvers import block
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
-from flycast_ros.core.solvers.collocation import Box
 from flycast_ros.core.solvers.common import NewtonSettings, interval_residual
 from flycast_ros.core.time_scheme import BDF2, History
 
@@ -62,20 +61,23 @@ def test_block_elimination_reports_a_singular_system():
     assert block._factorise(A, B, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0
 
 
-def test_box_system_is_the_interval_residual_of_the_other_solvers():
-    """The block solver's box scheme and the banded and shooting solvers' equations are one."""
+def test_box_system_is_the_trapezoidal_rule_between_nodes():
+    """The compiled box scheme (all three solvers' equations) against the trapezoidal rule
+    written out with the model's rhs: R_j = y_j+1 - y_j - h/2 (F_j + F_j+1),
+    A_j = -I - h/2 J_j, B_j = I - h/2 J_j+1, to round-off."""
     sc = load_scenario_dict({"solver": {"ds": 0.25, "discretisation": "box"}})
     model = build_simulator(sc).model
     rng = np.random.default_rng(3)
     y = rng.normal(size=(model.n_nodes, 6))
-    n = model.n_nodes
     td = BDF2().derivatives(History.at_rest(y[:, 2]), 1e-3)
-    F, J = np.empty((n, 6)), np.zeros((n, 6, 6))
-    R, A, B = np.empty((n - 1, 6)), np.empty((n - 1, 6, 6)), np.empty((n - 1, 6, 6))
-    Box().system(model, y, td, F, J, R, A, B, True)
-    R_ref, A_ref, B_ref = interval_residual(model, y, td)
-    for got, ref in ((R, R_ref), (A, A_ref), (B, B_ref)):
+    F, J = model.rhs(y, td)
+    h, eye = model.grid.ds, np.eye(6)
+    expected = (y[1:] - y[:-1] - 0.5 * h * (F[:-1] + F[1:]), -eye - 0.5 * h * J[:-1],
+                eye - 0.5 * h * J[1:])  # fmt: skip
+    for got, ref in zip(interval_residual(model, y, td), expected, strict=True):
         np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-13)
+    np.testing.assert_array_equal(interval_residual(model, y, td, jacobian=False),
+                                  interval_residual(model, y, td)[0])  # fmt: skip
 
 
 def _cast(method: str, reuse: bool, duration: float = 0.8):

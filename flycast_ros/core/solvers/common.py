@@ -11,7 +11,8 @@ from typing import Any
 import numba
 import numpy as np
 
-from flycast_ros.core.model import THETA, LineModel
+from flycast_ros.core.model import N_UNKNOWNS, THETA, LineModel
+from flycast_ros.core.solvers.collocation import Box
 from flycast_ros.core.time_scheme import TimeDerivatives
 
 _LOCAL = threading.local()
@@ -82,17 +83,16 @@ def interval_residual(model: LineModel, y: np.ndarray, td: TimeDerivatives, jaco
     """Trapezoidal box scheme in s on every interval: R_j = y_{j+1} - y_j - h/2 (F_j + F_{j+1}).
 
     Returns R [nn-1, 6] and, if ``jacobian``, the blocks dR_j/dy_j and dR_j/dy_{j+1},
-    each [nn-1, 6, 6]. Second-order accurate in ds. All three solvers solve exactly these
-    equations with the box scheme, so they must agree to the Newton tolerance.
+    each [nn-1, 6, 6], in new arrays (:class:`~flycast_ros.core.solvers.collocation.Box`).
+    Second-order accurate in ds. All three solvers solve exactly these equations with the
+    box scheme, so they must agree to the Newton tolerance.
     """
-    h = model.grid.ds
-    if not jacobian:
-        F = model.rhs(y, td, jacobian=False)
-        return y[1:] - y[:-1] - 0.5 * h * (F[:-1] + F[1:])
-    F, J = model.rhs(y, td)
-    R = y[1:] - y[:-1] - 0.5 * h * (F[:-1] + F[1:])
-    eye = np.eye(y.shape[1])
-    return R, -eye - 0.5 * h * J[:-1], eye - 0.5 * h * J[1:]
+    n = y.shape[0]
+    F, J = np.empty((n, N_UNKNOWNS)), np.zeros((n, N_UNKNOWNS, N_UNKNOWNS))
+    R = np.empty((n - 1, N_UNKNOWNS))
+    A, B = np.empty((n - 1, N_UNKNOWNS, N_UNKNOWNS)), np.empty((n - 1, N_UNKNOWNS, N_UNKNOWNS))
+    Box().system(model, y, td, F, J, R, A, B, jacobian)
+    return (R, A, B) if jacobian else R
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
