@@ -123,32 +123,48 @@ def simpson_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F
     simpson_system(y, F, J, h, R, A, B, jacobian)
 
 
-@dataclass(frozen=True)
-class Box:
-    """The box scheme (trapezoidal rule between nodes, as the paper's march), second order in ds."""
+class _Collocation:
+    """What both discretisations share: the grid check and the evaluation through their
+    compiled ``kernel`` (:func:`box_evaluate`, :func:`simpson_evaluate`)."""
 
-    name = "box"
-    points_per_interval = 1
-
-    def n_nodes(self, n_points: int) -> int:
-        """Unknown nodes among the model's ``n_points``: all of them."""
-        return n_points
-
-    def check(self, model: LineModel) -> None:
-        """Raise ValueError unless the model's grid was made for this discretisation."""
-        _check_grid(self, model)
+    name: str
+    points_per_interval: int
+    kernel: staticmethod
 
     def interval(self, model: LineModel) -> float:
         """h (m), the length of one interval between unknown nodes."""
-        return model.grid.ds
+        return self.points_per_interval * model.grid.ds
+
+    def check(self, model: LineModel) -> None:
+        """Raise ValueError unless the model's grid was made for this discretisation."""
+        per = model.grid.points_per_interval
+        if per != self.points_per_interval:
+            raise ValueError(
+                f"{self.name} needs a grid of {self.points_per_interval} point(s) per "
+                f"interval, this model's has {per} (make_grid points_per_interval)"
+            )
 
     def system(self, model: LineModel, y: np.ndarray, td: TimeDerivatives, F: np.ndarray,
                J: np.ndarray, R: np.ndarray, A: np.ndarray, B: np.ndarray,
                jacobian: bool) -> None:  # fmt: skip
-        """R (and if ``jacobian`` A, B) at the points y [n, 6]; F, J [n, 6(, 6)] are filled."""
-        box_evaluate(y, td.c, td.omega_const, td.alpha_const, td.accel_const,
-                     *model.section_arrays, F, J, self.interval(model), R, A, B,
-                     jacobian)  # fmt: skip
+        """R [nn-1, 6] (and if ``jacobian`` A, B [nn-1, 6, 6]) at the points y [n, 6], whose
+        midpoints, if any, it places first; F, J [n, 6(, 6)] are filled on the way."""
+        self.kernel(y, td.c, td.omega_const, td.alpha_const, td.accel_const,
+                    *model.section_arrays, F, J, self.interval(model), R, A, B,
+                    jacobian)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Box(_Collocation):
+    """The box scheme (trapezoidal rule between nodes, as the paper's march), second order in ds."""
+
+    name = "box"
+    points_per_interval = 1
+    kernel = staticmethod(box_evaluate)
+
+    def n_nodes(self, n_points: int) -> int:
+        """Unknown nodes among the model's ``n_points``: all of them."""
+        return n_points
 
     def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
         """The update of all points from the nodes' update z: z itself."""
@@ -164,33 +180,18 @@ class Box:
 
 
 @dataclass(frozen=True)
-class HermiteSimpson:
+class HermiteSimpson(_Collocation):
     """Hermite-Simpson (Lobatto IIIA) collocation, fourth order in ds; one midpoint per interval."""
 
     name = "hermite_simpson"
     points_per_interval = 2
+    kernel = staticmethod(simpson_evaluate)
 
     def n_nodes(self, n_points: int) -> int:
         """Unknown nodes among the model's ``n_points`` (odd): the even points."""
         if n_points % 2 == 0:
             raise ValueError(f"Hermite-Simpson needs an odd number of points, got {n_points}")
         return (n_points + 1) // 2
-
-    def check(self, model: LineModel) -> None:
-        """Raise ValueError unless the model's grid was made for this discretisation."""
-        _check_grid(self, model)
-
-    def interval(self, model: LineModel) -> float:
-        """h (m): two of the model grid's spacings, node to node."""
-        return 2.0 * model.grid.ds
-
-    def system(self, model: LineModel, y: np.ndarray, td: TimeDerivatives, F: np.ndarray,
-               J: np.ndarray, R: np.ndarray, A: np.ndarray, B: np.ndarray,
-               jacobian: bool) -> None:  # fmt: skip
-        """Place the midpoints of y [2 nn - 1, 6] from its nodes, then R (and A, B)."""
-        simpson_evaluate(y, td.c, td.omega_const, td.alpha_const, td.accel_const,
-                         *model.section_arrays, F, J, self.interval(model), R, A, B,
-                         jacobian)  # fmt: skip
 
     def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
         """The update of every point, midpoints linearised (:func:`simpson_spread`)."""
@@ -211,15 +212,6 @@ class HermiteSimpson:
 
 
 Discretisation = Box | HermiteSimpson
-
-
-def _check_grid(discretisation: Discretisation, model: LineModel) -> None:
-    per = model.grid.points_per_interval
-    if per != discretisation.points_per_interval:
-        raise ValueError(
-            f"{discretisation.name} needs a grid of {discretisation.points_per_interval} "
-            f"point(s) per interval, this model's has {per} (make_grid points_per_interval)"
-        )
 
 
 DISCRETISATIONS: dict[str, Discretisation] = {"box": Box(), "hermite_simpson": HermiteSimpson()}
