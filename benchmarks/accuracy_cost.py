@@ -94,6 +94,14 @@ CANDIDATES = (
 )  # fmt: skip
 QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE},
          {"solver.ds": 0.04, **_HS, **_BDF2, **_fixed(2e-4)}]  # fmt: skip
+CROSS_CHECK = {
+    "solver.ds": 0.005,
+    "solver.discretisation": "hermite_simpson",
+    "solver.time_scheme": "bdf2",
+    "schedule.type": "fixed",
+    "schedule.dt": 2.5e-5,
+}
+"""The other discretisation at the reference's dt: independent of the box scheme's ds error."""
 CHATTER_EXTRA = [{"solver.ds": 0.0033, **_BDF2, **_fixed(dt)} for dt in (1e-4, 2e-4)]
 SOLVER_CHECK = {"solver.ds": 0.02, **_BDF2, **_ADAPTIVE}  # run with each of SOLVERS
 SOLVERS = ("block", "banded", "shooting")
@@ -282,6 +290,13 @@ def main() -> None:
     ref = ladder[-1]
     lines = [f"{_common.machine()}.", ""]
     lines += _reference_section(ladder, run({**REFERENCE_LADDER[-1], "solver.method": "banded"}))
+    cross = run(CROSS_CHECK)
+    to_95 = position_error(cross, ref, CONVERGED_UNTIL)
+    lines += ["", f"Independent check: {describe(CROSS_CHECK)} ({int(cross['nodes'])} nodes) "
+              f"differs from the reference by {100 * to_95:.2f} cm up to 0.95 s "
+              f"({100 * position_error(cross, ref):.2f} cm to 1.13 s) and by "
+              f"{100 * tension_error(cross, ref, CONVERGED_UNTIL):.3f} % in tension up to "
+              "0.95 s."]  # fmt: skip
     unc_pos, unc_ten = reference_uncertainty(ladder)
     lines += ["", "The reference's own error up to 0.95 s, from the ladder: "
               f"{100 * unc_pos:.2f} cm and {100 * unc_ten:.3f} % (added to each candidate's "
