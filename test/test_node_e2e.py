@@ -3,14 +3,10 @@ benchmark bag: its machinery, not its timings."""
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
-from test_ros_helpers import REPO, next_domain_id
+from test_ros_helpers import run_benchmark
 
 
 def test_short_piece_measures_lag_memory_and_recording(tmp_path: Path) -> None:
@@ -31,15 +27,8 @@ def test_short_piece_measures_lag_memory_and_recording(tmp_path: Path) -> None:
     No timing is asserted (real-time factor, lag size, skipped input, solver failures):
     they depend on the machine and its load, and the full run is where they are measured.
     """
-    numbers = tmp_path / "e2e.json"
-    proc = subprocess.run(
-        [sys.executable, str(REPO / "benchmarks" / "node_e2e.py"), "--duration", "0.4",
-         "--json", str(numbers), "--domain-id", str(next_domain_id()), "--timeout", "60"],
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-        capture_output=True, text=True, timeout=90,
-    )  # fmt: skip
-    assert proc.returncode == 0, (proc.stdout, proc.stderr)
-    s = json.loads(numbers.read_text())
+    proc, s = run_benchmark("node_e2e.py", "--duration", "0.4", numbers=tmp_path / "e2e.json",
+                            timeout=90)  # fmt: skip
     assert s["node_exit_status"] == 0 and not s["node_traceback"]
     assert s["states_of_cast"] > 0 and s["states_received"] >= s["states_of_cast"]
     assert len(s["lag_series"]) == s["states_of_cast"]

@@ -7,7 +7,9 @@ own rclpy Context on its own domain id, LOCALHOST discovery and a disposable log
 from __future__ import annotations
 
 import itertools
+import json
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -32,6 +34,21 @@ _domain_ids = itertools.count(1 + (os.getpid() * 7) % 150)
 def next_domain_id() -> int:
     """A domain id not used by any other test of this process."""
     return 1 + (next(_domain_ids) - 1) % 230
+
+
+def run_benchmark(script: str, *args: str, numbers: Path,
+                  timeout: float) -> tuple[subprocess.CompletedProcess, dict]:  # fmt: skip
+    """Run ``benchmarks/<script>`` in its own process with ``args``, a fresh domain id, a 60 s
+    deadline of its own and ``--json numbers``; assert it exited 0; return the finished
+    process and the numbers it wrote."""
+    proc = subprocess.run(
+        [sys.executable, str(REPO / "benchmarks" / script), *args, "--json", str(numbers),
+         "--domain-id", str(next_domain_id()), "--timeout", "60"],
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        capture_output=True, text=True, timeout=timeout,
+    )  # fmt: skip
+    assert proc.returncode == 0, (proc.stdout, proc.stderr)
+    return proc, json.loads(numbers.read_text())
 
 
 def default_scenario_file() -> Path:

@@ -3,14 +3,10 @@ randomised casts at 500 Hz with injected faults, flycast_node as its own process
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
-from test_ros_helpers import REPO, next_domain_id
+from test_ros_helpers import run_benchmark
 
 
 def test_short_soak_publishes_only_finite_and_exits_cleanly(tmp_path: Path) -> None:
@@ -31,15 +27,9 @@ def test_short_soak_publishes_only_finite_and_exits_cleanly(tmp_path: Path) -> N
     The real-time factor is reported but not asserted: it depends on the machine's load
     (the overload policy skips input when the node cannot keep pace, by design).
     """
-    out, numbers = tmp_path / "soak.md", tmp_path / "soak.json"
-    proc = subprocess.run(
-        [sys.executable, str(REPO / "benchmarks" / "soak.py"), "--short", "--out", str(out),
-         "--json", str(numbers), "--domain-id", str(next_domain_id()), "--timeout", "60"],
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    assert proc.returncode == 0, (proc.stdout, proc.stderr)
-    s = json.loads(numbers.read_text())
+    out = tmp_path / "soak.md"
+    proc, s = run_benchmark("soak.py", "--short", "--out", str(out),
+                            numbers=tmp_path / "soak.json", timeout=120)  # fmt: skip
     assert s["node_exit_status"] == 0 and not s["node_traceback"]
     assert s["states_received"] > 0 and s["forces_received"] > 0
     assert s["non_finite_total"] == 0, s["non_finite_received"]
