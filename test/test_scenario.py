@@ -42,6 +42,7 @@ def test_every_shipped_scenario_loads(path):
             "solver.discretisation",
         ),
         ({"schedule": {"type": "sometimes"}}, "schedule.type"),
+        ({"solver": {"rho_infinity": 1.5}}, "solver.rho_infinity"),
         ({"environment": {"drag": "yes"}}, "environment.drag"),
         ({"line": {"length": 40.0}}, "line.length"),
         ({"rod_tip": {"type": "samples", "csv": "missing.csv"}}, "rod_tip.csv"),

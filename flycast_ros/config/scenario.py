@@ -36,7 +36,7 @@ from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
 from flycast_ros.core.solvers.collocation import DISCRETISATIONS
 from flycast_ros.core.solvers.common import NewtonSettings
-from flycast_ros.core.time_scheme import BDF2, GeneralizedTrapezoid, TimeScheme
+from flycast_ros.core.time_scheme import BDF2, GeneralizedAlpha, GeneralizedTrapezoid, TimeScheme
 
 DEFAULTS: dict[str, Any] = {
     "name": "cast",
@@ -75,8 +75,11 @@ DEFAULTS: dict[str, Any] = {
         # in s: box (the paper's, 2nd order) | hermite_simpson (4th order, a midpoint per
         # interval; block only) | null: hermite_simpson with block, box with the others
         "discretisation": None,
-        "time_scheme": "bdf2",  # bdf2 (2nd order) | newmark (the paper's, with gamma)
+        # bdf2 (2nd order) | newmark (the paper's, with gamma) | generalized_alpha (2nd order,
+        # damps the stiffest modes by rho_infinity a step and the slow ones far less than bdf2)
+        "time_scheme": "bdf2",
         "gamma": 0.6,  # newmark only
+        "rho_infinity": 0.5,  # generalized_alpha only: 0 is bdf2, 1 no damping
         "tolerance": 1e-4,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
         "max_retries": 6,
@@ -102,7 +105,7 @@ CHOICES = {
     "initial.shape": ("straight", "polyline"),
     "rod_tip.type": ("stroke", "still", "samples"),
     "solver.method": ("block", "banded", "shooting"),
-    "solver.time_scheme": ("newmark", "bdf2"),
+    "solver.time_scheme": ("newmark", "bdf2", "generalized_alpha"),
     "solver.discretisation": (None, "box", "hermite_simpson"),
     "schedule.type": ("fixed", "paper", "adaptive"),
 }
@@ -322,6 +325,10 @@ def _check_geometry(values: dict, sections: tuple[Section, ...]) -> None:
         raise ScenarioError(
             "solver.gamma: must lie in [0.5, 1] (0.5 trapezoidal, 1 backward Euler)"
         )
+    if not 0.0 <= values["solver"]["rho_infinity"] <= 1.0:
+        raise ScenarioError(
+            "solver.rho_infinity: must lie in [0, 1] (0 damps like bdf2, 1 not at all)"
+        )
     if values["fly"]["enabled"] and values["fly"]["mass"] <= 0:
         raise ScenarioError("fly.mass: must be positive when fly.enabled is true")
     if values["solver"]["discretisation"] != "box" and values["solver"]["method"] != "block":
@@ -467,6 +474,8 @@ def _make_scheme(values: dict) -> TimeScheme:
     solver = values["solver"]
     if solver["time_scheme"] == "bdf2":
         return BDF2()
+    if solver["time_scheme"] == "generalized_alpha":
+        return GeneralizedAlpha(float(solver["rho_infinity"]))
     return GeneralizedTrapezoid(float(solver["gamma"]))
 
 

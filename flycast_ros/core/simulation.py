@@ -109,11 +109,13 @@ class StepReport:
 
 @dataclass(frozen=True)
 class _Attempt:
-    """One solve of a step: its result, rod-tip velocity [2] and time rates, and if it
-    converged the inertial velocity [nn, 2] and the predictor differences (rad, m/s)."""
+    """One solve of a step, at the scheme's level inside it: its result, rod-tip velocity [2]
+    and time rates there, and if it converged the inertial velocity [nn, 2] there and the
+    predictor differences (rad, m/s)."""
 
     result: SolveResult
     tip_velocity: np.ndarray
+    scheme: TimeScheme
     td: TimeDerivatives
     velocity: np.ndarray | None
     theta_error: float
@@ -209,7 +211,7 @@ class Simulator:
                 outcome = StepOutcome(dt, result.iterations, attempt.theta_error,
                                       attempt.velocity_error)  # fmt: skip
                 if self.schedule.accept(outcome):
-                    self._commit(attempt, dt)
+                    self._commit(attempt, dt, rod_tip)
                     return StepReport(
                         self.time, dt, result.iterations, retries, attempt.theta_error,
                         attempt.velocity_error, result.factorizations,
@@ -230,33 +232,42 @@ class Simulator:
         return reports
 
     def step_inputs(self, rod_tip: RodTipMotion, dt: float):
-        """What a step of ``dt`` s from the current state hands the solver, and its predictor:
-        (time rates, rod-tip velocity [2] in the paper frame, Newton's first guess [nn, 6],
-        predicted theta [nn], predicted inertial velocity [nn, 2])."""
-        td = self._step_scheme().derivatives(self.history, dt)
-        v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
-        theta_pred, vel_pred = self.history.predict(dt)
+        """What a step of ``dt`` s from the current state hands the solver, and its predictor,
+        all at the level where the scheme solves (its ``fraction`` of the step: the end for
+        all but generalised-alpha): (time rates, rod-tip velocity [2] in the paper frame,
+        Newton's first guess [nn, 6], predicted theta [nn], predicted inertial velocity [nn, 2])."""
+        scheme = self._step_scheme()
+        td = scheme.derivatives(self.history, dt)
+        h = scheme.fraction * dt
+        v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + h), dtype=float))
+        theta_pred, vel_pred = self.history.predict(h)
         # Newton's first guess: y extrapolated quadratically in time from the last three
         # levels (an O(dt^3) guess saves iterations where the Taylor predictor's O(dt^2)
         # velocity error or a stale kappa or force would cost one), theta from the scheme's
         # Taylor predictor. The predictor alone is the error estimate of the schedule.
-        guess = self.y + dt * (self._y_rate + (dt + self.last_dt) * self._y_curvature)
+        guess = self.y + h * (self._y_rate + (h + self.last_dt) * self._y_curvature)
         guess[:, THETA] = theta_pred
         return td, v_tip, guess, theta_pred, vel_pred
 
     def _attempt(self, rod_tip: RodTipMotion, dt: float) -> _Attempt:
         td, v_tip, guess, theta_pred, vel_pred = self.step_inputs(rod_tip, dt)
+        scheme = self._step_scheme()
         result = self.solver.solve(self.model, td, v_tip, guess)
         if not (result.converged and _all_finite(result.y)):
             result.converged = False
-            return _Attempt(result, v_tip, td, None, np.inf, np.inf)
+            return _Attempt(result, v_tip, scheme, td, None, np.inf, np.inf)
         vel = np.empty((result.y.shape[0], 2))
         theta_err, vel_err = _velocity_and_differences(result.y, theta_pred, vel_pred, vel)
-        return _Attempt(result, v_tip, td, vel, theta_err, vel_err)
+        return _Attempt(result, v_tip, scheme, td, vel, theta_err, vel_err)
 
-    def _commit(self, attempt: _Attempt, dt: float) -> None:
-        y, v_tip = attempt.result.y, attempt.tip_velocity
-        self.history = self.history.level_after(dt, attempt.td, y[:, THETA], attempt.velocity)
+    def _commit(self, attempt: _Attempt, dt: float, rod_tip: RodTipMotion) -> None:
+        scheme, y = attempt.scheme, attempt.result.y
+        self.history = scheme.level_after(self.history, dt, attempt.td, y[:, THETA],
+                                          attempt.velocity)  # fmt: skip
+        v_tip = attempt.tip_velocity
+        if scheme.fraction != 1.0:  # solved inside the step: extrapolate to its end
+            y = self.y + (y - self.y) / scheme.fraction
+            v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
         self.tip_position = self.tip_position + 0.5 * dt * (self._tip_velocity + v_tip)
         self._tip_velocity = v_tip
         rate = (y - self.y) / dt

@@ -6,7 +6,9 @@ theta_t), to theta_t (giving theta_tt) and to the inertial velocity (giving the 
 acceleration, eq. 49). First order for gamma > 0.5 (the paper's 0.6 damps the stiff modes).
 :class:`BDF2` applies the second-order backward differentiation formula to the same three
 quantities instead: second order and still L-stable (it damps the stiff bending modes as
-gamma = 0.6 does, without the O(dt) error).
+gamma = 0.6 does, without the O(dt) error). :class:`GeneralizedAlpha` is second order too,
+with a chosen damping of the stiff modes and much less of the slow ones than BDF2's; it
+solves each step's problem at a level inside the step (``fraction`` of it).
 
 Every discretised rate is affine in the current unknowns; :class:`TimeDerivatives` carries
 those affine maps to the model so that the model knows nothing of the scheme.
@@ -45,6 +47,8 @@ class History:
 
     ``dt`` (s) is the step that led to this level and ``previous`` the level before it (with
     no ``previous`` of its own), both for the two-step :class:`BDF2`; None at rest.
+    ``theta_rate``: the rate of theta that :class:`GeneralizedAlpha` carries apart from the
+    angular velocity theta_t (the two agree to O(dt^2)); None for the other schemes.
     """
 
     theta: np.ndarray  # rad
@@ -54,6 +58,7 @@ class History:
     acceleration: np.ndarray  # inertial acceleration Xddot, [nn, 2], m/s^2
     dt: float = 0.0
     previous: History | None = None
+    theta_rate: np.ndarray | None = None  # rad/s, GeneralizedAlpha's own rate of theta [nn]
 
     @classmethod
     def at_rest(cls, theta: np.ndarray) -> History:
@@ -71,6 +76,7 @@ class History:
             self.acceleration.copy(),
             self.dt,
             None if self.previous is None else self.previous.copy(),
+            None if self.theta_rate is None else self.theta_rate.copy(),
         )
 
     def level_after(
@@ -100,15 +106,34 @@ class History:
 
 
 class TimeScheme(Protocol):
-    """What the simulator needs of a time discretisation: the step's rates (the next level
-    is then :meth:`History.level_after` with them; the predictor, :meth:`History.predict`,
-    is the same for every scheme)."""
+    """What the simulator needs of a time discretisation: the level inside a step at which
+    the step's problem is solved (``fraction`` of the step: 1 at its end), the rates there,
+    and the next level from the solution there. The predictor, :meth:`History.predict`, is
+    the same for every scheme."""
+
+    fraction: float
 
     def derivatives(self, history: History, dt: float) -> TimeDerivatives: ...
 
+    def level_after(self, history: History, dt: float, td: TimeDerivatives, theta: np.ndarray,
+                    velocity: np.ndarray) -> History: ...  # fmt: skip
+
+
+class _SolvedAtStepEnd:
+    """The schemes that solve each step's problem at its end: the next level is the solution
+    (:meth:`History.level_after`)."""
+
+    fraction = 1.0
+
+    def level_after(self, history: History, dt: float, td: TimeDerivatives, theta: np.ndarray,
+                    velocity: np.ndarray) -> History:  # fmt: skip
+        """The level after a step of ``dt`` s from ``history``: converged ``theta`` [nn] and
+        inertial ``velocity`` [nn, 2] with the rates ``td``."""
+        return history.level_after(dt, td, theta, velocity)
+
 
 @dataclass(frozen=True)
-class GeneralizedTrapezoid:
+class GeneralizedTrapezoid(_SolvedAtStepEnd):
     """The scheme (46)-(47) with ``gamma``: 0.5 trapezoidal, 1 backward Euler, 0.6 the paper's."""
 
     gamma: float = 0.6
@@ -129,7 +154,7 @@ class GeneralizedTrapezoid:
 
 
 @dataclass(frozen=True)
-class BDF2:
+class BDF2(_SolvedAtStepEnd):
     """Variable-step BDF2: ``dz/dt(t_n) = c z_n - a1 z_{n-1} + a2 z_{n-2}`` with
     ``w = dt_n / dt_{n-1}``, ``c = (1 + 2w) / ((1 + w) dt_n)``, ``a1 = (1 + w) / dt_n``,
     ``a2 = w^2 / ((1 + w) dt_n)``; exact for quadratics in t, zero-stable for w < 1 + sqrt(2).
@@ -151,3 +176,81 @@ class BDF2:
         alpha_const = c * omega_const + a2 * prev.theta_t - a1 * history.theta_t
         accel_const = a2 * prev.velocity - a1 * history.velocity
         return TimeDerivatives(c, omega_const, alpha_const, accel_const)
+
+
+@dataclass(frozen=True)
+class GeneralizedAlpha:
+    """The generalised-alpha method for first-order systems (Jansen, Whiting & Hulbert,
+    Comput. Methods Appl. Mech. Eng. 190, 2000), applied to theta, theta_t and the inertial
+    velocity as the paper's scheme is. For each of them, z with stored rate zdot:
+
+    - ``z_n+1 = z_n + dt zdot_n + gamma dt (zdot_n+1 - zdot_n)``;
+    - the equations hold between the rate at ``t_n + alpha_m dt`` and the state at
+      ``t_n + alpha_f dt`` (both linear blends of levels n and n + 1), so the step's problem
+      is solved for the state at ``t_n + alpha_f dt`` (:attr:`fraction`), the rod tip's
+      velocity taken at that time;
+    - ``alpha_m = (3 - rho) / (2 (1 + rho))``, ``alpha_f = 1 / (1 + rho)``,
+      ``gamma = 1/2 + alpha_m - alpha_f``: second order, A-stable, and ``rho_infinity`` the
+      amplification of the stiffest modes per step.
+
+    rho_infinity = 0 is BDF2 on fixed steps, 1 the implicit midpoint rule (no damping). In
+    between, the slow modes are damped far less than by BDF2 at the same dt, which on the
+    benchmark cast allows steps about twice as long for the same error
+    (benchmarks/results/accuracy_cost.md). A one-step method: variable steps need nothing more.
+    """
+
+    rho_infinity: float = 0.5
+
+    @property
+    def alpha_m(self) -> float:
+        """Where in the step the rates are taken (fraction of dt)."""
+        return (3.0 - self.rho_infinity) / (2.0 * (1.0 + self.rho_infinity))
+
+    @property
+    def alpha_f(self) -> float:
+        """Where in the step the state is taken (fraction of dt)."""
+        return 1.0 / (1.0 + self.rho_infinity)
+
+    @property
+    def gamma(self) -> float:
+        """The weight of the new rate in the state's update; second order needs this value."""
+        return 0.5 + self.alpha_m - self.alpha_f
+
+    @property
+    def fraction(self) -> float:
+        """The solved level lies at ``t_n + alpha_f dt``."""
+        return self.alpha_f
+
+    def _rate_map(self, dt: float) -> tuple[float, float]:
+        """(c, k): the rate at alpha_m is ``c (z_f - z_n) + k zdot_n``, z_f the state at alpha_f."""
+        c = self.alpha_m / (self.gamma * self.alpha_f * dt)
+        return c, 1.0 - self.alpha_m / self.gamma
+
+    def derivatives(self, history: History, dt: float) -> TimeDerivatives:
+        """The affine maps of the rates at the solved level, for a step of ``dt`` s."""
+        c, k = self._rate_map(dt)
+        theta_rate = history.theta_t if history.theta_rate is None else history.theta_rate
+        omega_const = -c * history.theta + k * theta_rate
+        # theta_tt: the same map applied to theta_t, whose value at alpha_f is c theta + omega_const
+        alpha_const = c * (omega_const - history.theta_t) + k * history.theta_tt
+        accel_const = -c * history.velocity + k * history.acceleration
+        return TimeDerivatives(c, omega_const, alpha_const, accel_const)
+
+    def level_after(self, history: History, dt: float, td: TimeDerivatives, theta: np.ndarray,
+                    velocity: np.ndarray) -> History:  # fmt: skip
+        """Level n + 1 from the solution at alpha_f: ``theta`` [nn], inertial ``velocity``
+        [nn, 2] there, ``td`` the rates of :meth:`derivatives`."""
+        af, g = self.alpha_f, self.gamma
+
+        def advance(z_n: np.ndarray, rate_n: np.ndarray, z_f: np.ndarray):
+            z_next = z_n + (z_f - z_n) / af
+            return z_next, rate_n + (z_next - z_n - dt * rate_n) / (g * dt)
+
+        theta_rate = history.theta_t if history.theta_rate is None else history.theta_rate
+        theta_next, theta_rate_next = advance(history.theta, theta_rate, theta)
+        omega_next, omega_rate_next = advance(
+            history.theta_t, history.theta_tt, td.c * theta + td.omega_const
+        )
+        velocity_next, accel_next = advance(history.velocity, history.acceleration, velocity)
+        return History(theta_next, omega_next, omega_rate_next, velocity_next, accel_next, dt,
+                       None, theta_rate_next)  # fmt: skip
