@@ -80,12 +80,13 @@ def test_box_system_is_the_trapezoidal_rule_between_nodes():
                                   interval_residual(model, y, td)[0])  # fmt: skip
 
 
-def _cast(method: str, reuse: bool, duration: float = 0.8):
+def _cast(method: str, reuse: bool, duration: float = 0.8, time_scheme: str = "bdf2"):
     """The benchmark's first 0.8 s (through the stop) at ds 0.02 m on the paper's schedule,
     whose steps do not depend on the solution (an adaptive schedule's accept/reject decisions
     can flip on a difference at the tolerance level, and then the steps differ)."""
     sc = load_scenario_dict(
-        {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse, "discretisation": "box"},
+        {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse, "discretisation": "box",
+                    "time_scheme": time_scheme},
          "schedule": {"type": "paper"}, "duration": duration}
     )  # fmt: skip
     return run_cast(build_simulator(sc), sc.rod_tip, duration, 0.01)
@@ -109,10 +110,26 @@ def test_block_and_banded_give_the_same_cast():
 
 @pytest.mark.parametrize("method", ["block", "banded"])
 def test_factor_reuse_keeps_the_cast_and_factorises_less(method):
+    """BDF2: reuse moves the line and tension by less than 1e-5 (m, N), ten times below what
+    the Newton tolerance (1e-4 relative change) allows on ~1 N of tension."""
     full, chord = _cast(method, False), _cast(method, True)
     np.testing.assert_array_equal(full.step_t, chord.step_t)
     distance, tension = _largest_differences(full, chord)
     assert distance < 1e-5 and tension < 1e-5, (distance, tension)
+    assert chord.step_factorizations.sum() < 0.5 * full.step_factorizations.sum()
+    assert np.all(full.step_factorizations == full.step_iterations)
+
+
+def test_factor_reuse_keeps_the_cast_with_generalized_alpha():
+    """Generalised-alpha extrapolates every step's end from the solved level (by 1 / alpha_f
+    = 1.6 at rho 0.6) and damps less, so differences at the Newton tolerance carry further:
+    the tension stays within the tolerance (1e-4 relative change) of the peak tension, the
+    line within 1e-5 m (measured: 6.7e-5 N, 1.5e-6 m)."""
+    full = _cast("block", False, time_scheme="generalized_alpha")
+    chord = _cast("block", True, time_scheme="generalized_alpha")
+    np.testing.assert_array_equal(full.step_t, chord.step_t)
+    distance, tension = _largest_differences(full, chord)
+    assert distance < 1e-5 and tension < 1e-4 * np.max(np.abs(full.tension)), (distance, tension)
     assert chord.step_factorizations.sum() < 0.5 * full.step_factorizations.sum()
     assert np.all(full.step_factorizations == full.step_iterations)
 

@@ -75,11 +75,13 @@ DEFAULTS: dict[str, Any] = {
         # in s: box (the paper's, 2nd order) | hermite_simpson (4th order, a midpoint per
         # interval; block only) | null: hermite_simpson with block, box with the others
         "discretisation": None,
-        # bdf2 (2nd order) | newmark (the paper's, with gamma) | generalized_alpha (2nd order,
-        # damps the stiffest modes by rho_infinity a step and the slow ones far less than bdf2)
-        "time_scheme": "bdf2",
+        # generalized_alpha (2nd order, damps the stiffest modes by rho_infinity a step and the
+        # slow ones far less than bdf2) | bdf2 (2nd order) | newmark (the paper's, with gamma)
+        "time_scheme": "generalized_alpha",
         "gamma": 0.6,  # newmark only
-        "rho_infinity": 0.5,  # generalized_alpha only: 0 is bdf2, 1 no damping
+        # generalized_alpha only: 0 is bdf2, 1 no damping; at 0.7 and above the benchmark
+        # cast's turnover needs dozens to hundreds of step retries
+        "rho_infinity": 0.6,
         "tolerance": 1e-4,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
         "max_retries": 6,
@@ -88,7 +90,7 @@ DEFAULTS: dict[str, Any] = {
     },
     "schedule": {
         "type": "fixed",  # fixed | paper | adaptive
-        "dt": 0.0002,  # s, fixed
+        "dt": 0.0004,  # s, fixed
         "dt_coarse": 0.0075,  # s
         "dt_fine": 0.0002,  # s
         "a": 20.0,  # 1/s, paper
@@ -110,9 +112,11 @@ CHOICES = {
     "schedule.type": ("fixed", "paper", "adaptive"),
 }
 DEFAULT_DS = {"hermite_simpson": 0.02, "box": 0.0033}
-"""solver.ds (m) when not given, by discretisation, on BDF2's fixed 0.2 ms steps: Hermite-Simpson
-1.2 cm off the converged benchmark cast up to 0.95 s; the box scheme 1.9 cm at the paper's ds
-(with the reference's own 0.24 cm, just over 2 cm: benchmarks/results/accuracy_cost.md)."""
+"""solver.ds (m) when not given, by discretisation. With the default time scheme and steps
+(generalised-alpha, rho_infinity 0.6, fixed 0.4 ms) Hermite-Simpson at 2 cm is 1.2 cm off the
+converged benchmark cast up to 0.95 s, as it is with BDF2 at 0.2 ms; the box scheme at the
+paper's ds, with BDF2 at 0.2 ms, 1.9 cm (with the reference's own 0.24 cm just over 2 cm):
+benchmarks/results/accuracy_cost.md."""
 POSITIVE = {
     "duration", "line.length", "line.youngs_modulus", "line.density", "rod_tip.stroke_time",
     "rod_tip.stop_time", "rod_tip.exponent", "rod_tip.dip_turn_fraction", "solver.ds",
