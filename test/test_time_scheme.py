@@ -66,15 +66,15 @@ def test_generalized_alpha_is_stable_on_the_left_half_plane(rho, lam_dt):
 
 def test_generalized_alpha_damps_a_slow_oscillation_less_than_bdf2():
     """The reason for the scheme: at omega dt = 0.1 (a mode resolved by 60 steps a period)
-    BDF2 loses 1 - |R| = 7.5e-5 per step, generalised-alpha with rho 0.6 a few times less
-    (the exact amplification is 1); both are second order, so both agree with exp(0.1 i)
-    in phase to O(dt^3) per step."""
+    BDF2 loses 1 - |R| = 2.4e-5 per step ((omega dt)^4 / 4), generalised-alpha with rho 0.6
+    3.9e-7, 60 times less (the exact amplification is 1; asked: 10 times less); both agree
+    with exp(0.1 i) in phase to 1e-3 per step (second order: O(dt^3))."""
     lam_dt = 0.1j
     bdf2, alpha = (
         abs(_amplification(BDF2(), lam_dt)),
         abs(_amplification(GeneralizedAlpha(0.6), lam_dt)),
     )
-    assert 1.0 - alpha < 0.5 * (1.0 - bdf2)
+    assert 1.0 - alpha < 0.1 * (1.0 - bdf2)
     exact = np.exp(lam_dt)
     for scheme in (BDF2(), GeneralizedAlpha(0.6)):
         assert abs(np.angle(_amplification(scheme, lam_dt) / exact)) < 1e-3

@@ -48,7 +48,8 @@ class History:
     ``dt`` (s) is the step that led to this level and ``previous`` the level before it (with
     no ``previous`` of its own), both for the two-step :class:`BDF2`; None at rest.
     ``theta_rate``: the rate of theta that :class:`GeneralizedAlpha` carries apart from the
-    angular velocity theta_t (the two agree to O(dt^2)); None for the other schemes.
+    angular velocity theta_t (its equations tie the rate at alpha_m to the angular velocity
+    at alpha_f, so the two differ at the step's end); None for the other schemes.
     """
 
     theta: np.ndarray  # rad
@@ -199,7 +200,7 @@ class GeneralizedAlpha:
     (benchmarks/results/accuracy_cost.md). A one-step method: variable steps need nothing more.
     """
 
-    rho_infinity: float = 0.5
+    rho_infinity: float = 0.6  # the scenario default (benchmarks/results/accuracy_cost.md)
 
     @property
     def alpha_m(self) -> float:
