@@ -95,11 +95,13 @@ CANDIDATES = (
         "schedule.velocity_tolerance": v} for th, v in ((0.001, 0.03), (0.001, 0.05))]
     + [{"solver.ds": 0.02, **_HS, **_BDF2, "schedule.type": "paper",
         "schedule.dt_coarse": 0.002}]  # the paper's transition to dt_fine 0.2 ms at 0.45 s
-    + [{"solver.ds": 0.02, **_HS, **_alpha(rho), **_fixed(4e-4)} for rho in (0.5, 0.6, 0.7)]
+    + [{"solver.ds": 0.02, **_HS, **_alpha(rho), **_fixed(4e-4)}
+       for rho in (0.4, 0.5, 0.6, 0.7)]
+    + [{"solver.ds": 0.02, **_HS, **_alpha(0.5), **_fixed(dt)} for dt in (4.5e-4, 2e-4)]
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.6), **_fixed(dt)} for dt in (4.5e-4, 5e-4, 2e-4)]
     + [{"solver.ds": 0.025, **_HS, **_alpha(0.6), **_fixed(4e-4)}]
-    + [{"solver.ds": ds, **_HS, **_alpha(0.6), **_fixed(1e-3)} for ds in (0.05, 0.04)]
-    + [{"solver.ds": 0.05, **_alpha(0.6), **_fixed(0.005)}]  # node.yaml with this scheme
+    + [{"solver.ds": ds, **_HS, **_alpha(0.5), **_fixed(1e-3)} for ds in (0.05, 0.04)]
+    + [{"solver.ds": 0.05, **_alpha(0.5), **_fixed(0.005)}]  # node.yaml with this scheme
 )  # fmt: skip
 QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE},
          {"solver.ds": 0.04, **_HS, **_BDF2, **_fixed(2e-4)}]  # fmt: skip

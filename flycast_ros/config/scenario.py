@@ -79,9 +79,10 @@ DEFAULTS: dict[str, Any] = {
         # slow ones far less than bdf2) | bdf2 (2nd order) | newmark (the paper's, with gamma)
         "time_scheme": "generalized_alpha",
         "gamma": 0.6,  # newmark only
-        # generalized_alpha only: 0 is bdf2, 1 no damping; at 0.7 and above the benchmark
-        # cast's turnover needs dozens to hundreds of step retries
-        "rho_infinity": 0.6,
+        # generalized_alpha only: 0 is bdf2, 1 no damping. 0.5: within 2 cm on the benchmark
+        # (0.6 is closer, 0.4 not within); the peers' snap needs 140 failed attempts at 0.5,
+        # thousands at 0.6 (benchmarks/results/accuracy_cost.md, moordyn.md)
+        "rho_infinity": 0.5,
         "tolerance": 1e-4,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
         "max_retries": 6,
@@ -113,8 +114,8 @@ CHOICES = {
 }
 DEFAULT_DS = {"hermite_simpson": 0.02, "box": 0.0033}
 """solver.ds (m) when not given, by discretisation. With the default time scheme and steps
-(generalised-alpha, rho_infinity 0.6, fixed 0.4 ms) Hermite-Simpson at 2 cm is 1.2 cm off the
-converged benchmark cast up to 0.95 s, as it is with BDF2 at 0.2 ms; the box scheme at the
+(generalised-alpha, rho_infinity 0.5, fixed 0.4 ms) Hermite-Simpson at 2 cm is 1.5 cm off the
+converged benchmark cast up to 0.95 s (BDF2 at 0.2 ms: 1.2 cm); the box scheme at the
 paper's ds, with BDF2 at 0.2 ms, 1.9 cm (with the reference's own 0.24 cm just over 2 cm):
 benchmarks/results/accuracy_cost.md."""
 POSITIVE = {

@@ -238,14 +238,20 @@ class Simulator:
         Newton's first guess [nn, 6], predicted theta [nn], predicted inertial velocity [nn, 2])."""
         scheme = self._step_scheme()
         td = scheme.derivatives(self.history, dt)
-        h = scheme.fraction * dt
-        v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + h), dtype=float))
+        f = scheme.fraction
+        h = f * dt
+        # The rod tip's velocity at the solved level: the same blend of its velocities at the
+        # step's ends as the level is of the line's, so the extrapolated step end of the line
+        # moves with the rod tip exactly.
+        v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
+        if f != 1.0:
+            v_tip = self._tip_velocity + f * (v_tip - self._tip_velocity)
         # The predictor of the solved level: the scheme's blend of now and the predicted step
         # end (not the Taylor value at t + h, which differs from the blend by O(dt^2) and
         # would make the schedule's error estimate measure the angular acceleration).
         theta_end, vel_end = self.history.predict(dt)
-        theta_pred = self.history.theta + scheme.fraction * (theta_end - self.history.theta)
-        vel_pred = self.history.velocity + scheme.fraction * (vel_end - self.history.velocity)
+        theta_pred = self.history.theta + f * (theta_end - self.history.theta)
+        vel_pred = self.history.velocity + f * (vel_end - self.history.velocity)
         # Newton's first guess: y extrapolated quadratically in time from the last three
         # levels (an O(dt^3) guess saves iterations where the Taylor predictor's O(dt^2)
         # velocity error or a stale kappa or force would cost one), theta from the scheme's
