@@ -69,3 +69,30 @@ def test_adaptive_schedule_returns_to_coarse_when_the_line_is_quiet():
     assert reports[-2].dt == pytest.approx(0.0075)
     growth = np.array([b.dt / a.dt for a, b in zip(reports[:-2], reports[1:-1], strict=True)])
     assert np.all(growth <= 1.5 + 1e-9)
+
+
+def _predictor_difference(time_scheme: str, dt: float) -> float:
+    """The adaptive schedule's error estimate, the predictor's theta difference (rad), of
+    the step that ends at 0.3 s of the stroke (2 m line, ds 0.05 m, fixed steps before)."""
+    sc = load_scenario_dict({
+        "line": {"length": 2.0},
+        "solver": {"ds": 0.05, "discretisation": "box", "time_scheme": time_scheme,
+                   "rho_infinity": 0.5, "tolerance": 1e-10},
+        "schedule": {"type": "fixed", "dt": dt},
+    })  # fmt: skip
+    sim = build_simulator(sc)
+    sim.advance_to(0.3 - dt, sc.rod_tip)
+    return sim.step(sc.rod_tip, 0.3).theta_error
+
+
+@pytest.mark.parametrize("time_scheme", ["bdf2", "generalized_alpha"])
+def test_the_error_estimate_is_a_local_error_of_third_order(time_scheme):
+    """The schedule's estimate compares the Taylor predictor with the solved step: for a
+    second-order scheme an O(dt^3) local quantity, so halving dt divides it by about 8.
+    Generalised-alpha solves inside the step, and its predictor must be the same blend of now
+    and the step's end as the solved level; the Taylor value at t + alpha_f dt instead leaves
+    an O(dt^2) term of theta_tt. Measured from 1 to 0.5 ms: observed order 2.6 for both
+    schemes (still pre-asymptotic on this stroke), 1.8 with that Taylor value; asked: above
+    2.3, which an O(dt^2) estimate cannot reach."""
+    coarse, fine = (_predictor_difference(time_scheme, dt) for dt in (1e-3, 5e-4))
+    assert np.log2(coarse / fine) > 2.3, (coarse, fine)

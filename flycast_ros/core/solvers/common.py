@@ -35,8 +35,8 @@ below to count as converged (see :func:`newton_iterate`)."""
 class NewtonSettings:
     """Stopping rule and budget of the nonlinear iteration."""
 
-    # The paper's De (66) is 0.05. At the defaults 1e-4 moves the benchmark line by 2e-5 m
-    # against 1e-6 and saves 23 % of the iterations, 0.05 moves it by 1.2 mm
+    # The paper's De (66) is 0.05. At the defaults 1e-4 moves the benchmark line by 7e-5 m
+    # against 1e-6 and saves 16 % of the iterations, 0.05 moves it by 3.4 mm
     # (benchmarks/results/tolerance_study.md; the box scheme's study: < 1e-7 m and 1.2 cm)
     tolerance: float = 1e-4
     max_iterations: int = 12
