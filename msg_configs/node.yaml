@@ -19,11 +19,11 @@ flycast_node:
     # need Hermite-Simpson at ds 2 cm and generalised-alpha on 0.4 ms steps, about 0.8x real
     # time: flycast_sim's defaults).
     # A finer preview for a faster machine: scenario: {solver: {discretisation: hermite_simpson,
-    # time_scheme: bdf2}, schedule: {dt: 0.001}} is 56 cm off at 0.94 s and its rod-tip
+    # time_scheme: bdf2}, schedule: {dt: 0.001}} is 57 cm off at 0.94 s and its rod-tip
     # tension 0.5 % RMS (against 5 %), but the solver alone runs at only 2x real time here:
     # the node took 76-79 % of a core at a real-time factor of 0.99-1.00 (benchmarks/results/
     # node_e2e_finer_preview.md). With time_scheme: generalized_alpha instead it is 23 cm off,
-    # but live it did not keep up here (real-time factor 0.96, lag p99 123 ms:
+    # but live it did not keep up here (real-time factor 0.92, lag p99 193 ms:
     # node_e2e_alpha_preview.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:

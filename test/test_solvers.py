@@ -121,11 +121,11 @@ def test_factor_reuse_keeps_the_cast_and_factorises_less(method):
 
 
 def test_factor_reuse_keeps_the_cast_with_generalized_alpha():
-    """Generalised-alpha extrapolates every step's end from the solved level (by 1 / alpha_f
-    = 1.6 at rho 0.6) and damps less, so differences at the Newton tolerance carry further
-    than with BDF2: the bounds are what the tolerance (1e-4 relative change) allows, on the
-    peak tension and on the angles integrated along the 5 m line (measured: 6.5e-5 N and
-    3.4e-5 m; 1.5e-6 m with the Taylor guess at the solved time instead of the blend)."""
+    """Generalised-alpha (the default rho 0.5) extrapolates every step's end from the solved
+    level (by 1 / alpha_f = 1.5) and damps less, so differences at the Newton tolerance carry
+    further than with BDF2: the bounds are what the tolerance (1e-4 relative change) allows,
+    on the peak tension and on the angles integrated along the 5 m line (measured: 2.4e-5 N
+    and 7.1e-6 m; at rho 0.6 with earlier guesses up to 6.7e-5 N and 3.4e-5 m)."""
     full = _cast("block", False, time_scheme="generalized_alpha")
     chord = _cast("block", True, time_scheme="generalized_alpha")
     np.testing.assert_array_equal(full.step_t, chord.step_t)

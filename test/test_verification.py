@@ -164,12 +164,12 @@ def test_gamma_above_one_half_dissipates_at_first_order_in_dt():
 
 
 def _fly_and_tip(ds: float, dt: float, gamma: float | str, discretisation: str = "box",
-                 line: dict | None = None) -> np.ndarray:  # fmt: skip
+                 line: dict | None = None, rho: float = 0.6) -> np.ndarray:  # fmt: skip
     """Fly position (x, z) at 0.4 s of the stroke (before the stop) of a 2 m line (DT-5-F
     unless ``line``); gamma of the paper's scheme, or a time_scheme's name (generalized_alpha
-    with rho_infinity 0.6)."""
+    with ``rho``)."""
     if isinstance(gamma, str):
-        scheme = {"time_scheme": gamma, "rho_infinity": 0.6}
+        scheme = {"time_scheme": gamma, "rho_infinity": rho}
     else:
         scheme = {"gamma": gamma}
     sc = _scenario(
@@ -212,13 +212,14 @@ def test_bdf2_converges_at_second_order_in_dt():
     assert abs(order[0] - 2.0) < 0.35 and order[1] > 1.65, order
 
 
-def test_generalized_alpha_converges_at_second_order_in_dt():
-    """Generalised-alpha (rho_infinity 0.6), solved at 0.625 of each step and extrapolated to
-    its end: observed order within 0.35 of 2 in x, at least 1.65 in z (as BDF2's). A level
-    taken at the wrong time would show as first order. Measured 2.0 and 1.8."""
-    order = _observed_order(
-        [_fly_and_tip(0.02, dt, "generalized_alpha") for dt in (2e-3, 1e-3, 5e-4)]
-    )
+@pytest.mark.parametrize("rho", [0.5, 0.6])
+def test_generalized_alpha_converges_at_second_order_in_dt(rho):
+    """Generalised-alpha, solved inside each step (at 0.667 and 0.625 of it) and extrapolated
+    to its end: observed order within 0.35 of 2 in x, at least 1.65 in z (as BDF2's test asks).
+    A level taken at the wrong time would show as first order. On steps of 1, 0.5, 0.25 ms:
+    measured 2.0 and 2.4 for both; from 2 ms z is still pre-asymptotic (1.4 at rho 0.5)."""
+    order = _observed_order([_fly_and_tip(0.02, dt, "generalized_alpha", rho=rho)
+                             for dt in (1e-3, 5e-4, 2.5e-4)])  # fmt: skip
     assert abs(order[0] - 2.0) < 0.35 and order[1] > 1.65, order
 
 

@@ -48,8 +48,11 @@ class History:
     ``dt`` (s) is the step that led to this level and ``previous`` the level before it (with
     no ``previous`` of its own), both for the two-step :class:`BDF2`; None at rest.
     ``theta_rate``: the rate of theta that :class:`GeneralizedAlpha` carries apart from the
-    angular velocity theta_t (its equations tie the rate at alpha_m to the angular velocity
-    at alpha_f, so the two differ at the step's end); None for the other schemes.
+    angular velocity theta_t; None for the other schemes. Its equations tie the rates at
+    alpha_m to the states at alpha_f, so the rates it stores (theta_rate, theta_tt,
+    acceleration) stand for the derivatives about (alpha_m - alpha_f) dt away from the step's
+    end: first-order approximations there, while theta, theta_t and the velocity are second
+    order; theta_rate and theta_t then differ by O(dt).
     """
 
     theta: np.ndarray  # rad
