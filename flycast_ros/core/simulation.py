@@ -211,7 +211,7 @@ class Simulator:
                 outcome = StepOutcome(dt, result.iterations, attempt.theta_error,
                                       attempt.velocity_error)  # fmt: skip
                 if self.schedule.accept(outcome):
-                    self._commit(attempt, dt, rod_tip)
+                    self._commit(attempt, dt)
                     return StepReport(
                         self.time, dt, result.iterations, retries, attempt.theta_error,
                         attempt.velocity_error, result.factorizations,
@@ -271,14 +271,14 @@ class Simulator:
         theta_err, vel_err = _velocity_and_differences(result.y, theta_pred, vel_pred, vel)
         return _Attempt(result, v_tip, scheme, td, vel, theta_err, vel_err)
 
-    def _commit(self, attempt: _Attempt, dt: float, rod_tip: RodTipMotion) -> None:
+    def _commit(self, attempt: _Attempt, dt: float) -> None:
         scheme, y = attempt.scheme, attempt.result.y
         self.history = scheme.level_after(self.history, dt, attempt.td, y[:, THETA],
                                           attempt.velocity)  # fmt: skip
         v_tip = attempt.tip_velocity
         if scheme.fraction != 1.0:  # solved inside the step: extrapolate to its end
             y = self.y + (y - self.y) / scheme.fraction
-            v_tip = rep_to_paper(np.asarray(rod_tip.velocity(self.time + dt), dtype=float))
+            v_tip = self._tip_velocity + (v_tip - self._tip_velocity) / scheme.fraction
         self.tip_position = self.tip_position + 0.5 * dt * (self._tip_velocity + v_tip)
         self._tip_velocity = v_tip
         rate = (y - self.y) / dt

@@ -192,7 +192,7 @@ class GeneralizedAlpha:
     - the equations hold between the rate at ``t_n + alpha_m dt`` and the state at
       ``t_n + alpha_f dt`` (both linear blends of levels n and n + 1), so the step's problem
       is solved for the state at ``t_n + alpha_f dt`` (:attr:`fraction`), the rod tip's
-      velocity taken at that time;
+      velocity there the same blend of its velocities at the step's ends;
     - ``alpha_m = (3 - rho) / (2 (1 + rho))``, ``alpha_f = 1 / (1 + rho)``,
       ``gamma = 1/2 + alpha_m - alpha_f``: second order, A-stable, and ``rho_infinity`` the
       amplification of the stiffest modes per step.
