@@ -15,6 +15,11 @@ RESULTS = ROOT / "benchmarks" / "results"
 BENCHMARK = ROOT / "msg_configs" / "benchmark.yaml"
 
 
+def generalized_alpha(rho: float) -> dict:
+    """Scenario overrides for the generalised-alpha time scheme at ``rho`` (rho_infinity)."""
+    return {"solver.time_scheme": "generalized_alpha", "solver.rho_infinity": rho}
+
+
 def machine() -> str:
     """One line naming the machine and the thread setting."""
     cpu = platform.processor() or platform.machine()

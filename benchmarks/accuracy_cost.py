@@ -67,9 +67,7 @@ _NEWMARK = {"solver.time_scheme": "newmark"}
 _TIGHT = {"schedule.theta_tolerance": 0.002, "schedule.velocity_tolerance": 0.05}
 _HS = {"solver.discretisation": "hermite_simpson"}
 
-
-def _alpha(rho: float) -> dict:
-    return {"solver.time_scheme": "generalized_alpha", "solver.rho_infinity": rho}
+_alpha = _common.generalized_alpha
 
 
 def _fixed(dt: float) -> dict:

@@ -33,10 +33,7 @@ CASTS = {
 }
 T_FLY = 0.8  # s
 
-
-def _alpha(rho: float) -> dict:
-    return {"solver.time_scheme": "generalized_alpha", "solver.rho_infinity": rho}
-
+_alpha = _common.generalized_alpha
 
 _BDF2 = {"solver.time_scheme": "bdf2"}
 RUNS = (

@@ -98,6 +98,12 @@ class History:
             previous=replace(self, previous=None),
         )
 
+    @property
+    def rate_of_theta(self) -> np.ndarray:
+        """The stored rate of theta [nn] (rad/s): ``theta_rate`` where a scheme keeps one apart
+        from the angular velocity, else ``theta_t``."""
+        return self.theta_t if self.theta_rate is None else self.theta_rate
+
     def predict(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Taylor predictor of theta [nn] and inertial velocity [nn, 2] after ``dt``.
 
@@ -233,8 +239,7 @@ class GeneralizedAlpha:
     def derivatives(self, history: History, dt: float) -> TimeDerivatives:
         """The affine maps of the rates at the solved level, for a step of ``dt`` s."""
         c, k = self._rate_map(dt)
-        theta_rate = history.theta_t if history.theta_rate is None else history.theta_rate
-        omega_const = -c * history.theta + k * theta_rate
+        omega_const = -c * history.theta + k * history.rate_of_theta
         # theta_tt: the same map applied to theta_t, whose value at alpha_f is c theta + omega_const
         alpha_const = c * (omega_const - history.theta_t) + k * history.theta_tt
         accel_const = -c * history.velocity + k * history.acceleration
@@ -250,8 +255,7 @@ class GeneralizedAlpha:
             z_next = z_n + (z_f - z_n) / af
             return z_next, rate_n + (z_next - z_n - dt * rate_n) / (g * dt)
 
-        theta_rate = history.theta_t if history.theta_rate is None else history.theta_rate
-        theta_next, theta_rate_next = advance(history.theta, theta_rate, theta)
+        theta_next, theta_rate_next = advance(history.theta, history.rate_of_theta, theta)
         omega_next, omega_rate_next = advance(
             history.theta_t, history.theta_tt, td.c * theta + td.omega_const
         )
