@@ -103,8 +103,14 @@ class LineModel:
 
         Without a fly (mass and drag zero) they reduce to a free end, f1 = f2 = kappa = 0.
         """
-        return fly_condition(yl, td.c, td.accel_const[-1], self.fly.mass, self._gamma_fly,
-                             self.environment.g_effective)  # fmt: skip
+        return fly_condition(yl, td.c, td.accel_const[-1], *self.fly_parameters)
+
+    @property
+    def fly_parameters(self) -> tuple[float, float, float]:
+        """The arguments of :func:`fly_condition` after the time rates: the fly's mass (kg),
+        its drag factor (kg/m) and the gravity used (m/s^2) (for a solver that calls the
+        kernel itself)."""
+        return float(self.fly.mass), float(self._gamma_fly), float(self.environment.g_effective)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -48,6 +48,24 @@ def _velocity_and_differences(y, theta_pred, vel_pred, vel):  # pragma: no cover
     return theta_err, vel_err
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _extrapolate(y, rate, curvature, h, last_dt):  # pragma: no cover - compiled
+    """y [nn, 6] extrapolated by h (s) from its divided differences over the last three
+    levels (``rate``, ``curvature`` [nn, 6]; ``last_dt`` the last step, s): the quadratic
+    through them (compiled: one fused pass)."""
+    return y + h * (rate + (h + last_dt) * curvature)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _next_level(y, y_solved, fraction, dt, rate, last_dt):  # pragma: no cover - compiled
+    """The step's end y [nn, 6] from the solution at ``fraction`` of a step of ``dt`` s (the
+    straight line through y and it), and the new divided differences (rate, curvature) of
+    :func:`_extrapolate` (compiled: fused passes)."""
+    y_next = y_solved if fraction == 1.0 else y + (y_solved - y) / fraction
+    rate_next = (y_next - y) / dt
+    return y_next, rate_next, (rate_next - rate) / (dt + last_dt)
+
+
 class SolverFailure(RuntimeError):
     """A step could not be solved even after the allowed retries with smaller steps."""
 
@@ -247,16 +265,14 @@ class Simulator:
         if f != 1.0:
             v_tip = self._tip_velocity + f * (v_tip - self._tip_velocity)
         # The predictor of the solved level: the scheme's blend of now and the predicted step
-        # end (not the Taylor value at t + h, which differs from the blend by O(dt^2) and
-        # would make the schedule's error estimate measure the angular acceleration).
-        theta_end, vel_end = self.history.predict(dt)
-        theta_pred = self.history.theta + f * (theta_end - self.history.theta)
-        vel_pred = self.history.velocity + f * (vel_end - self.history.velocity)
+        # end (the Taylor value at t + h would make the schedule's error estimate measure the
+        # angular acceleration).
+        theta_pred, vel_pred = self.history.predict(dt, f)
         # Newton's first guess: y extrapolated quadratically in time from the last three
         # levels (an O(dt^3) guess saves iterations where the Taylor predictor's O(dt^2)
         # velocity error or a stale kappa or force would cost one), theta from the scheme's
         # Taylor predictor. The predictor alone is the error estimate of the schedule.
-        guess = self.y + h * (self._y_rate + (h + self.last_dt) * self._y_curvature)
+        guess = _extrapolate(self.y, self._y_rate, self._y_curvature, h, self.last_dt)
         guess[:, THETA] = theta_pred
         return td, v_tip, guess, theta_pred, vel_pred
 
@@ -275,16 +291,14 @@ class Simulator:
         scheme, y = attempt.scheme, attempt.result.y
         self.history = scheme.level_after(self.history, dt, attempt.td, y[:, THETA],
                                           attempt.velocity)  # fmt: skip
-        v_tip = attempt.tip_velocity
-        if scheme.fraction != 1.0:  # solved inside the step: extrapolate to its end
-            y = self.y + (y - self.y) / scheme.fraction
-            v_tip = self._tip_velocity + (v_tip - self._tip_velocity) / scheme.fraction
+        v_tip, f = attempt.tip_velocity, scheme.fraction
+        if f != 1.0:  # solved inside the step: extrapolate to its end, as the line
+            v_tip = self._tip_velocity + (v_tip - self._tip_velocity) / f
         self.tip_position = self.tip_position + 0.5 * dt * (self._tip_velocity + v_tip)
         self._tip_velocity = v_tip
-        rate = (y - self.y) / dt
-        self._y_curvature = (rate - self._y_rate) / (dt + self.last_dt)
-        self._y_rate = rate
-        self.y = y
+        self.y, self._y_rate, self._y_curvature = _next_level(
+            self.y, y, f, dt, self._y_rate, self.last_dt
+        )
         self.time += dt
         self.last_dt, self.last_iterations = dt, attempt.result.iterations
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Protocol
 
+import numba
 import numpy as np
 
 
@@ -104,15 +105,42 @@ class History:
         from the angular velocity, else ``theta_t``."""
         return self.theta_t if self.theta_rate is None else self.theta_rate
 
-    def predict(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Taylor predictor of theta [nn] and inertial velocity [nn, 2] after ``dt``.
+    def predict(self, dt: float, fraction: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """Predictor of theta [nn] and inertial velocity [nn, 2] at ``fraction`` of a step of
+        ``dt`` s: the same blend of now and the Taylor values at the step's end (not the
+        Taylor value inside the step, which differs from the blend by O(dt^2)).
 
         Used as Newton's first guess and, compared with the converged step, as the
         local error estimate of the adaptive schedule.
         """
-        theta = self.theta + dt * self.theta_t + 0.5 * dt * dt * self.theta_tt
-        velocity = self.velocity + dt * self.acceleration
-        return theta, velocity
+        return _predict(self.theta, self.theta_t, self.theta_tt, self.velocity,
+                        self.acceleration, dt, fraction)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _predict(theta, theta_t, theta_tt, velocity, acceleration, dt, fraction):  # pragma: no cover
+    """:meth:`History.predict` (compiled: each result one fused pass)."""
+    return (theta + fraction * (dt * theta_t + 0.5 * dt * dt * theta_tt),
+            velocity + (fraction * dt) * acceleration)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _alpha_rates(c, k, theta, rate_of_theta, theta_t, theta_tt, velocity,
+                 acceleration):  # fmt: skip  # pragma: no cover - compiled
+    """omega_const, alpha_const [nn] and accel_const [nn, 2] of
+    :meth:`GeneralizedAlpha.derivatives` for the rate map (c, k) (compiled: fused passes)."""
+    omega_const = -c * theta + k * rate_of_theta
+    # theta_tt: the same map applied to theta_t, whose value at alpha_f is c theta + omega_const
+    alpha_const = c * (omega_const - theta_t) + k * theta_tt
+    return omega_const, alpha_const, -c * velocity + k * acceleration
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _alpha_advance(alpha_f, gamma, dt, z_n, rate_n, z_f):  # pragma: no cover - compiled
+    """z and its rate at level n + 1 from level n (z_n, rate_n) and the state z_f at alpha_f:
+    the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's rate update."""
+    z_next = z_n + (z_f - z_n) / alpha_f
+    return z_next, rate_n + (z_next - z_n - dt * rate_n) / (gamma * dt)
 
 
 class TimeScheme(Protocol):
@@ -239,26 +267,22 @@ class GeneralizedAlpha:
     def derivatives(self, history: History, dt: float) -> TimeDerivatives:
         """The affine maps of the rates at the solved level, for a step of ``dt`` s."""
         c, k = self._rate_map(dt)
-        omega_const = -c * history.theta + k * history.rate_of_theta
-        # theta_tt: the same map applied to theta_t, whose value at alpha_f is c theta + omega_const
-        alpha_const = c * (omega_const - history.theta_t) + k * history.theta_tt
-        accel_const = -c * history.velocity + k * history.acceleration
-        return TimeDerivatives(c, omega_const, alpha_const, accel_const)
+        h = history
+        rates = _alpha_rates(c, k, h.theta, h.rate_of_theta, h.theta_t, h.theta_tt, h.velocity,
+                             h.acceleration)  # fmt: skip
+        return TimeDerivatives(c, *rates)
 
     def level_after(self, history: History, dt: float, td: TimeDerivatives, theta: np.ndarray,
                     velocity: np.ndarray) -> History:  # fmt: skip
         """Level n + 1 from the solution at alpha_f: ``theta`` [nn], inertial ``velocity``
         [nn, 2] there, ``td`` the rates of :meth:`derivatives`."""
         af, g = self.alpha_f, self.gamma
-
-        def advance(z_n: np.ndarray, rate_n: np.ndarray, z_f: np.ndarray):
-            z_next = z_n + (z_f - z_n) / af
-            return z_next, rate_n + (z_next - z_n - dt * rate_n) / (g * dt)
-
-        theta_next, theta_rate_next = advance(history.theta, history.rate_of_theta, theta)
-        omega_next, omega_rate_next = advance(
-            history.theta_t, history.theta_tt, td.c * theta + td.omega_const
+        theta_next, theta_rate_next = _alpha_advance(af, g, dt, history.theta,
+                                                     history.rate_of_theta, theta)  # fmt: skip
+        omega_next, omega_rate_next = _alpha_advance(
+            af, g, dt, history.theta_t, history.theta_tt, td.c * theta + td.omega_const
         )
-        velocity_next, accel_next = advance(history.velocity, history.acceleration, velocity)
+        velocity_next, accel_next = _alpha_advance(af, g, dt, history.velocity,
+                                                   history.acceleration, velocity)  # fmt: skip
         return History(theta_next, omega_next, omega_rate_next, velocity_next, accel_next, dt,
                        None, theta_rate_next)  # fmt: skip

@@ -26,8 +26,15 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from flycast_ros.core.model import N_UNKNOWNS, LineModel
-from flycast_ros.core.solvers.collocation import Box, Discretisation, HermiteSimpson
+from flycast_ros.core.model import N_UNKNOWNS, LineModel, fly_condition, rod_tip_condition
+from flycast_ros.core.solvers.collocation import (
+    Box,
+    Discretisation,
+    HermiteSimpson,
+    box_evaluate,
+    simpson_evaluate,
+    simpson_spread,
+)
 from flycast_ros.core.solvers.common import ReusingNewtonSolver
 from flycast_ros.core.time_scheme import TimeDerivatives
 
@@ -146,6 +153,51 @@ def _solve(R, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cover - c
             z[j, k] = acc * w[k, k]
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _evaluate(simpson, y, rates, sections, F, J, h, R, A, B, jacobian):  # pragma: no cover
+    """The discretisation's residual R (and blocks A, B) at y: :func:`simpson_evaluate` if
+    ``simpson`` else :func:`box_evaluate`. ``rates`` = (c, omega_const, alpha_const,
+    accel_const) of the TimeDerivatives, ``sections`` = LineModel.section_arrays."""
+    c, omega, alpha, accel = rates
+    mu, ej, ejs, rot, k_t, k_n, w = sections
+    if simpson:
+        simpson_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, h, R,
+                         A, B, jacobian)  # fmt: skip
+    else:
+        box_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, h, R, A, B,
+                     jacobian)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _evaluate_and_factorise(simpson, y, rates, sections, tip_velocity, fly, F, J, h, R, A, B, W,
+                            piv, final, final_piv):  # fmt: skip  # pragma: no cover - compiled
+    """The Jacobian at y (:func:`_evaluate` and the end conditions' of the model, ``fly`` =
+    LineModel.fly_parameters) factorised by :func:`_factorise`, whose status it returns; the
+    residual at y is left in R. One compiled call per factorisation."""
+    _evaluate(simpson, y, rates, sections, F, J, h, R, A, B, True)
+    _, C0 = rod_tip_condition(y[0], tip_velocity)
+    _, Cl = fly_condition(y[-1], rates[0], rates[3][-1], fly[0], fly[1], fly[2])
+    return _factorise(A, B, C0, Cl, W, piv, final, final_piv)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _newton_update(simpson, y, rates, sections, tip_velocity, fly, F, J, h, R, A, B, W, piv,
+                   final, final_piv, top, z, dy, evaluate):  # fmt: skip  # pragma: no cover
+    """The Newton update of every point (y_new = y - update) from the residual at y (evaluated
+    unless ``evaluate`` is False: R holds it already) and the kept factors: :func:`_solve`,
+    then for Hermite-Simpson the midpoints' (:func:`simpson_spread`, into dy; the box
+    scheme's update is z itself). One compiled call per iteration."""
+    if evaluate:
+        _evaluate(simpson, y, rates, sections, F, J, h, R, A, B, False)
+    r0, _ = rod_tip_condition(y[0], tip_velocity)
+    rl, _ = fly_condition(y[-1], rates[0], rates[3][-1], fly[0], fly[1], fly[2])
+    _solve(R, r0, rl, W, piv, final, final_piv, top, z)
+    if not simpson:
+        return z
+    simpson_spread(z, J, h, dy)
+    return dy
+
+
 class _Workspace:
     """Buffers of one point count: F, J at every point, the intervals' residual and blocks,
     the factors, scratch and the update."""
@@ -194,26 +246,28 @@ class BlockSolver(ReusingNewtonSolver):
 
     def linear_algebra(self, ws: _Workspace, model: LineModel, td: TimeDerivatives,
                        tip_velocity: np.ndarray):  # fmt: skip
-        """Factorise with :func:`_factorise`, update with :func:`_solve`."""
-        disc = self.discretisation
-        h = disc.interval(model)
+        """Factorise with :func:`_evaluate_and_factorise`, update with :func:`_newton_update`:
+        one compiled call each, the step's arguments gathered once."""
+        problem = (
+            self.discretisation.name == HermiteSimpson.name,
+            (td.c, td.omega_const, td.alpha_const, td.accel_const),
+            model.section_arrays,
+            np.asarray(tip_velocity, dtype=float),
+            model.fly_parameters,
+        )
+        buffers = (ws.F, ws.J, self.discretisation.interval(model), ws.R, ws.A, ws.B, ws.W,
+                   ws.piv, ws.final, ws.final_piv)  # fmt: skip
 
         def factorise(y: np.ndarray) -> bool:
             ws.factors_of = None
-            disc.system(model, y, td, ws.F, ws.J, ws.R, ws.A, ws.B, True)
-            _, C0 = model.rod_tip_condition(y[0], tip_velocity)
-            _, Cl = model.fly_condition(y[-1], td)
-            if _factorise(ws.A, ws.B, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) != 0:
+            if _evaluate_and_factorise(problem[0], y, *problem[1:], *buffers) != 0:
                 return False
             ws.factors_of = model
             return True
 
         def update(y: np.ndarray, fresh: bool) -> np.ndarray:
-            if not fresh:  # factorise() evaluated the residual at this iterate already
-                disc.system(model, y, td, ws.F, ws.J, ws.R, ws.A, ws.B, False)
-            r0, _ = model.rod_tip_condition(y[0], tip_velocity)
-            rl, _ = model.fly_condition(y[-1], td)
-            _solve(ws.R, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
-            return disc.spread(ws.z, ws.J, h, ws.dy)
+            # after factorise() (fresh) R holds the residual at this iterate already
+            return _newton_update(problem[0], y, *problem[1:], *buffers, ws.top, ws.z, ws.dy,
+                                  not fresh)  # fmt: skip
 
         return factorise, update

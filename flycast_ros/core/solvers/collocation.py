@@ -166,10 +166,6 @@ class Box(_Collocation):
         """Unknown nodes among the model's ``n_points``: all of them."""
         return n_points
 
-    def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
-        """The update of all points from the nodes' update z: z itself."""
-        return z
-
     def positions(self, theta: np.ndarray, ds: float) -> np.ndarray:
         """Offsets [n, 2] (paper frame, m) of the points from the rod tip, from the tangent
         angles theta [n] (rad) at spacing ds (m): X_j+1 = X_j + ds a1(mean theta), which keeps
@@ -192,11 +188,6 @@ class HermiteSimpson(_Collocation):
         if n_points % 2 == 0:
             raise ValueError(f"Hermite-Simpson needs an odd number of points, got {n_points}")
         return (n_points + 1) // 2
-
-    def spread(self, z: np.ndarray, J: np.ndarray, h: float, dy: np.ndarray) -> np.ndarray:
-        """The update of every point, midpoints linearised (:func:`simpson_spread`)."""
-        simpson_spread(z, J, h, dy)
-        return dy
 
     def positions(self, theta: np.ndarray, ds: float) -> np.ndarray:
         """Offsets [2 nn - 1, 2] (paper frame, m) of the points from the rod tip, from the
