@@ -59,9 +59,13 @@ Real-time factor over the cast: the node's cumulative ``simulated_total`` (it do
 skipped input) over wall time across the diagnostics periods lying wholly inside the input
 (periods whose start and end diagnostics this process received between the driver's first
 and last publish), and the lowest ``real_time_factor`` of those periods. A node that keeps
-pace measures 1 within a few per cent (the simulation trails its input by up to one step
-at each end of a period): it cannot run ahead of its input, so skipped input is the sharper
-sign of falling behind.
+pace measures 1 only to within the factor's resolution: it cannot run ahead of its input,
+and at each end of the span the simulated time is off the wall clock by the driver's
+lateness (the input it follows is late by as much), by the node's own lag behind that input
+and by the slip of the diagnostics callback, which runs between ticks (up to one tick
+period). The resolution is the sum of the largest of each, over the span; the target counts
+as met when the factor is within it of 1 and no input was skipped (skipped input, and the
+lag, are the sharper signs of falling behind).
 """
 
 from __future__ import annotations
@@ -403,7 +407,7 @@ def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int]],
         "exit_solver_failures": int(m[2]) if m else None,
         "exit_resets": int(m[3]) if m else None,
         "non_finite_received": sum(listener.bad.values()),
-        "line_nodes": int(sim["nodes"]),
+        "line_points": int(sim["points"]),
         "solver_speed": float(sim["simulated_total"]) / compute if compute else None,
         "recording_ms_per_frame": (1e3 * float(sim["recording_total"]) / frames_logged
                                    if frames_logged else None),
@@ -422,27 +426,43 @@ def _ms(seconds: float) -> str:
     return f"{1e3 * seconds:.1f}"
 
 
+def rtf_resolution(s: dict[str, Any]) -> float | None:
+    """How far from 1 the real-time factor of a node that keeps pace can read (module
+    docstring): the driver's largest lateness, the node's largest own lag and one tick
+    period, over the span of the periods inside the input; None without such a span."""
+    span, own = s["periods_inside_seconds"], s["node_lag_max"]
+    if not span or own is None:
+        return None
+    return (s["driver_max_late"] + own + 1.0 / s["settings"]["publish_rate"]) / span
+
+
 def table(s: dict[str, Any]) -> str:
     """The markdown table of the run: quantity, measured, target, met."""
     st, mib, lag, pub = s["settings"], 2**20, s["lag"], s["lag_at_publication"]
     units = SCHEDULE_KEYS[st["schedule"]["type"]]
     schedule = ", ".join(f"{k} {st['schedule'][k]:g} {unit}" for k, unit in units.items())
     rtf, hwm = s["real_time_factor"], max(s["hwm_start"], s["hwm_end"])
-    if rtf is None:
+    resolution = rtf_resolution(s)
+    if rtf is None or resolution is None:
         rtf_met = "n/a (no diagnostics period inside the input)"
     elif rtf >= RTF_TARGET:
         rtf_met = "yes"
-    else:
+    elif s["skips"]:
         rtf_met = (f"no, by {100 * (RTF_TARGET - rtf):.1f} %"
-                   + (f" ({s['skipped_input_seconds']:.3f} s of input skipped)"
-                      if s["skips"] else " (no input skipped)"))  # fmt: skip
+                   f" ({s['skipped_input_seconds']:.3f} s of input skipped)")  # fmt: skip
+    elif rtf + resolution >= RTF_TARGET:
+        rtf_met = (f"yes: within the resolution, {100 * resolution:.1f} %, of 1 (no input"
+                   " skipped)")  # fmt: skip
+    else:
+        rtf_met = (f"no, by {100 * (RTF_TARGET - rtf):.1f} % (resolution"
+                   f" {100 * resolution:.1f} %; no input skipped)")  # fmt: skip
     lag_met = "n/a" if math.isnan(lag["p99"]) else ("yes" if lag["p99"] <= LAG_P99 else "no")
     rows = [
         ("input", f"{Path(s['bag']).name}: {s['input_messages']} TwistStamped,"
                   f" {s['input_seconds']:.3f} s, published in {s['driver_wall']:.3f} s (at most"
                   f" {_ms(s['driver_max_late'])} ms behind schedule); the node received"
                   f" {s['input_received']}, accepted {s['input_accepted']}", "", ""),
-        ("settings", f"ds {st['ds']:g} m ({s['line_nodes']} points), {st['method']} solver,"
+        ("settings", f"ds {st['ds']:g} m ({s['line_points']} points), {st['method']} solver,"
                      f" {st['schedule']['type']} schedule ({schedule}); publish_rate"
                      f" {st['publish_rate']:g} Hz, step_budget {st['step_budget']:g}, max_lag"
                      f" {st['max_lag']:g} s; rerun to .rrd at {st['rerun_rate']:g} Hz;"

@@ -412,7 +412,7 @@ def summarise(args, plan, sent, listener, node_status, log_text, rss_start, rss_
         "real_time_factor": round(simulated / (w1 - w0), 4) if w1 > w0 else 0.0,
         "real_time_factor_min_period": round(min(periods), 4) if periods else None,
         "solver_speed": round(float(sim["simulated_total"]) / float(sim["compute_total"]), 3),
-        "line_nodes": int(sim["nodes"]), "peak_rod_tip_force": float(sim["peak_rod_tip_force"]),
+        "line_points": int(sim["points"]), "peak_rod_tip_force": float(sim["peak_rod_tip_force"]),
         "node_exit_status": node_status,
         "node_traceback": "Traceback" in log_text,
         "node_exit_summary": summary_line.strip(),
@@ -464,7 +464,7 @@ def table(s: dict[str, Any]) -> str:
         ("real-time factor (from /diagnostics)", f"{s['real_time_factor']:.3f} overall, lowest"
                                                  f" period {s['real_time_factor_min_period']}"
                                                  f" (solver alone {s['solver_speed']:.2f}x real"
-                                                 f" time, {s['line_nodes']} nodes)"),
+                                                 f" time, {s['line_points']} points)"),
         ("node CPU; machine load", f"{100 * s['node_cpu_share']:.0f} % of one core;"
                                    f" 1-min load average {' -> '.join(s['load_average'])}"
                                    f" (start -> end, {os.cpu_count()} CPUs)"),

@@ -257,7 +257,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "state_messages_received": listener.states,
         "peak_rod_tip_tension": listener.peak_tension,
         "peak_rod_tip_force": float(sim["peak_rod_tip_force"]),
-        "line_nodes": int(sim["nodes"]),
+        "line_points": int(sim["points"]),
         "solver_failures": int(sim["solver_failures"]),
         "recording": {
             "path": str(rrd),
@@ -281,7 +281,7 @@ def describe(s: dict[str, Any]) -> str:
         f" real-time factor {s['real_time_factor']:.3f} (solver alone {s['solver_speed']:.2f}x"
         f" real time; {s['skipped_input_seconds']:.3f} s of input skipped)",
         f"  input messages received {s['input_messages_received']}, line states published"
-        f" {s['state_messages_published']} ({s['line_nodes']} nodes)",
+        f" {s['state_messages_published']} ({s['line_points']} points)",
         f"  peak rod-tip tension {s['peak_rod_tip_tension']:.3f} N"
         f" (peak pull {s['peak_rod_tip_force']:.3f} N)",
         f"  rerun: {rec['path']} ({rec['frames']} frames,"

@@ -145,6 +145,18 @@ def test_overload_skips_input_and_lag_stays_bounded() -> None:
     assert level == WARN and "keep pace" in msg and values["skipped_input"] > 0.0
 
 
+@pytest.mark.parametrize("discretisation", ["box", "hermite_simpson"])
+def test_diagnostics_count_nodes_and_points(discretisation: str) -> None:
+    """``points`` is what line/state carries; ``nodes`` the unknowns' nodes, which with
+    Hermite-Simpson are every other point (a midpoint between two nodes)."""
+    live = make_live(overrides={**coarse_overrides(), "solver.discretisation": discretisation})
+    _, _, values = live.simulation_status(time.monotonic())
+    nodes = 21  # coarse_overrides: a 2 m line at ds 0.1 m
+    assert values["nodes"] == nodes
+    assert values["points"] == live.snapshot.s.size == (nodes if discretisation == "box"
+                                                        else 2 * nodes - 1)  # fmt: skip
+
+
 def test_solver_failure_resets_and_reports_error() -> None:
     recorder = FakeRecorder()
     live = make_live(recorder)

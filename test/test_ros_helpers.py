@@ -56,6 +56,20 @@ def default_scenario_file() -> Path:
     return REPO / "msg_configs" / "benchmark.yaml"
 
 
+def node_yaml_points() -> int:
+    """Grid points of the line that flycast_node simulates with msg_configs/node.yaml and
+    :func:`coarse_overrides` (with Hermite-Simpson, the midpoints included)."""
+    import yaml
+
+    from flycast_ros.config.scenario import build_simulator, load_scenario
+
+    params = yaml.safe_load((REPO / "msg_configs" / "node.yaml").read_text())
+    block = params["flycast_node"]["ros__parameters"]["scenario"]
+    flat = {f"{group}.{key}": value for group, keys in block.items() for key, value in keys.items()}
+    scenario = load_scenario(default_scenario_file(), {**flat, **coarse_overrides()})
+    return build_simulator(scenario).model.n_nodes
+
+
 def coarse_overrides() -> dict[str, object]:
     """Scenario overrides that make the solver fast enough for tests (a 2 m line, 21 nodes,
     fixed 5 ms steps: several times faster than real time)."""

@@ -17,7 +17,7 @@ from geometry_msgs.msg import TwistStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
-from test_ros_helpers import REPO, coarse_overrides, ros_context, spin_until
+from test_ros_helpers import REPO, coarse_overrides, node_yaml_points, ros_context, spin_until
 
 from flycast_ros.ros import messages
 from flycast_ros.ros.play import load_bag
@@ -116,9 +116,10 @@ def test_node_process_fed_by_play_process(tmp_path: Path) -> None:
 
     cast = [s for s in states if t_first <= s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec]
     assert len(cast) > 30, "too few line states during the replay"
+    points = node_yaml_points()
     for msg in cast:
         arr = messages.cloud_to_array(msg)
-        assert msg.header.frame_id == "cast" and arr.size == 21
+        assert msg.header.frame_id == "cast" and arr.size == points
         assert all(np.all(np.isfinite(arr[f])) for f in messages.STATE_FIELDS)
     last = cast[-1].header.stamp.sec + 1e-9 * cast[-1].header.stamp.nanosec
     assert last <= t_last + 60.0

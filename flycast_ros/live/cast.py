@@ -520,7 +520,8 @@ class LiveCast:
             "resets": self.counts["resets"],
             "published": self.counts["published"],
             "publish_rate": w.published / wall,
-            "nodes": int(snap.s.size),
+            "nodes": int(self.sim.solver.discretisation.n_nodes(snap.s.size)),  # unknowns'
+            "points": int(snap.s.size),  # published: with Hermite-Simpson, midpoints too
             "rod_tip_force": float(np.hypot(*snap.rod_tip_force)),
             "peak_rod_tip_force": self.peak_tip_force,
             "simulated_total": totals["simulated"],
