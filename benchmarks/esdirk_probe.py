@@ -1,6 +1,6 @@
 """A time scheme of higher order, probed: ESDIRK steps of the benchmark cast (issue 5, target 1).
 
-    .venv/bin/python benchmarks/esdirk_probe.py [--ds 0.02] [--dt 0.0008 0.0012 0.0016 0.002]
+    .venv/bin/python benchmarks/esdirk_probe.py [--ds 0.02] [--dt 0.001 0.00125 0.002 0.0025]
 
 Why
 ---
@@ -25,7 +25,8 @@ Method
   extrapolated.
 - The rod tip's velocity is the motion's at t_n + c_i dt, its position advanced with the
   tableau's weights. The first step from rest is the simulator's (backward Euler).
-- Steps are shortened to end on every 10 ms frame. Errors against the accuracy_cost
+- The steps divide the 10 ms between frames (a step that did not would be shortened at
+  each frame, and the mean step would not be the one named). Errors against the accuracy_cost
   reference (out/accuracy_cost/, made by accuracy_cost.py), as that script defines them,
   to 0.94 s (the span where the reference is converged). The package's default
   (generalised-alpha 0.5, 0.4 ms) runs alongside, through :func:`run_cast`.
@@ -118,8 +119,7 @@ def esdirk_step(sim, rod_tip, st: _State, dt: float, a: np.ndarray, counts: Coun
     """One ESDIRK step of ``dt`` s of the probe's state ``st`` with the tableau ``a``."""
     h, stages = st.history, a.shape[0]
     c_nodes, c = a.sum(axis=1), 1.0 / (a[1, 1] * dt)
-    theta, omega, alpha = [h.theta], [h.theta_t], [h.theta_tt]
-    velocity, acceleration, y_stage = [h.velocity], [h.acceleration], [st.y]
+    omega, alpha, acceleration = [h.theta_t], [h.theta_tt], [h.acceleration]
     tip = [rep_to_paper(np.asarray(rod_tip.velocity(st.t), dtype=float))]
     times, values = [-st.dt_before, 0.0], [st.y_before, st.y]
     for i in range(1, stages):
@@ -144,17 +144,15 @@ def esdirk_step(sim, rod_tip, st: _State, dt: float, a: np.ndarray, counts: Coun
         y = result.y
         vel = np.empty((y.shape[0], 2))
         inertial_velocity(y, vel)
-        theta.append(y[:, THETA].copy())
         omega.append(c * y[:, THETA] + td.omega_const)
         alpha.append(c * c * y[:, THETA] + td.alpha_const)
-        velocity.append(vel)
         acceleration.append(c * vel + td.accel_const)
-        y_stage.append(y)
         times.append(t_i)
         values.append(y)
+    # stiffly accurate: the last stage is the step's end
     st.tip_position = st.tip_position + dt * sum(a[-1, i] * tip[i] for i in range(stages))
-    st.history = History(theta[-1], omega[-1], alpha[-1], velocity[-1], acceleration[-1], dt)
-    st.y_before, st.dt_before, st.y, st.t = st.y, dt, y_stage[-1], st.t + dt
+    st.history = History(y[:, THETA].copy(), omega[-1], alpha[-1], vel, acceleration[-1], dt)
+    st.y_before, st.dt_before, st.y, st.t = st.y, dt, y, st.t + dt
 
 
 def probe(scenario, a: np.ndarray, dt: float) -> tuple[dict, float, Counts, int]:
@@ -162,13 +160,13 @@ def probe(scenario, a: np.ndarray, dt: float) -> tuple[dict, float, Counts, int]
     time (s), counts, steps."""
     sim = build_simulator(scenario)
     rod_tip, disc, ds = scenario.rod_tip, sim.solver.discretisation, sim.model.grid.ds
+    rest_tension = sim.y[None, :, F1].copy()  # the frame at t = 0, as run_cast's first
     wall0 = time.perf_counter()
-    sim.step(rod_tip, dt)  # from rest, as the simulator starts (backward Euler)
-    st = _State(sim.time, sim.history, sim.y.copy(), np.array(sim.y), dt,
-                sim.tip_position.copy())  # fmt: skip
-    st.y_before = st.y  # no level before the first: a linear guess
+    sim.step(rod_tip, t_max=dt)  # from rest, as the simulator starts (backward Euler)
+    # no level before the first: the first guess is the first level itself
+    st = _State(sim.time, sim.history, sim.y.copy(), sim.y.copy(), dt, sim.tip_position.copy())
     counts, steps = Counts(), 1
-    frames_t, xz, step_t, step_tension = [], [], [], []
+    frames_t, xz, step_t, step_tension = [], [], [st.t], [st.y[0, F1]]
     for frame in np.arange(1, int(round(END / FRAME)) + 1) * FRAME:
         while st.t < frame - 1e-12:
             esdirk_step(sim, rod_tip, st, min(dt, frame - st.t), a, counts)
@@ -181,14 +179,15 @@ def probe(scenario, a: np.ndarray, dt: float) -> tuple[dict, float, Counts, int]
     wall = time.perf_counter() - wall0
     xz = np.array(xz)
     data = {"t": np.array(frames_t), "s": sim.model.grid.s, "x": xz[..., 0], "z": xz[..., 1],
-            "step_t": np.array(step_t), "step_tip_tension": np.array(step_tension)}  # fmt: skip
+            "step_t": np.array(step_t), "step_tip_tension": np.array(step_tension),
+            "tension": rest_tension}  # fmt: skip
     return data, wall, counts, steps
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ds", type=float, default=0.02)
-    parser.add_argument("--dt", type=float, nargs="+", default=[0.0008, 0.0012, 0.0016, 0.002])
+    parser.add_argument("--dt", type=float, nargs="+", default=[0.001, 0.00125, 0.002, 0.0025])
     parser.add_argument("--out", default="esdirk_probe.md")
     args = parser.parse_args()
     for name, a in TABLEAUS.items():
@@ -211,7 +210,7 @@ def main() -> None:
     scenario = load_scenario(_common.BENCHMARK, {**base, **_common.generalized_alpha(0.5),
                                                  "schedule.dt": 4e-4, "duration": END})  # fmt: skip
     res = run_cast(build_simulator(scenario), scenario.rod_tip, END, FRAME)
-    data = res.arrays() | {"tension": np.array([[ref["tension"][0, 0]]])}
+    data = res.arrays()
     its, n = int(res.step_iterations.sum()), res.step_t.size
     lines.append(
         f"| generalised-alpha 0.5 (the default) | 0.4 | {n} | 1 | {its / n:.2f} | "
@@ -223,6 +222,7 @@ def main() -> None:
     print(lines[-1], flush=True)
     for name, a in TABLEAUS.items():
         for dt in args.dt:
+            # the simulator takes only the first step (backward Euler for every scheme)
             scenario = load_scenario(_common.BENCHMARK, {**base, "schedule.dt": dt,
                                                          "solver.time_scheme": "bdf2"})  # fmt: skip
             try:
@@ -230,7 +230,6 @@ def main() -> None:
             except RuntimeError as exc:
                 lines.append(f"| {name} | {1e3 * dt:g} | failed: {exc} |" + " |" * 8)
                 continue
-            data["tension"] = np.array([[ref["tension"][0, 0]]])
             esdirk_steps = steps - 1
             lines.append(
                 f"| {name} | {1e3 * dt:g} | {steps} | {a.shape[0] - 1} | "

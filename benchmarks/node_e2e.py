@@ -60,12 +60,13 @@ skipped input) over wall time across the diagnostics periods lying wholly inside
 (periods whose start and end diagnostics this process received between the driver's first
 and last publish), and the lowest ``real_time_factor`` of those periods. A node that keeps
 pace measures 1 only to within the factor's resolution: it cannot run ahead of its input,
-and at each end of the span the simulated time is off the wall clock by the driver's
-lateness (the input it follows is late by as much), by the node's own lag behind that input
-and by the slip of the diagnostics callback, which runs between ticks (up to one tick
-period). The resolution is the sum of the largest of each, over the span; the target counts
-as met when the factor is within it of 1 and no input was skipped (skipped input, and the
-lag, are the sharper signs of falling behind).
+and at each end of the span its simulated time is off the wall clock by the driver's
+lateness (the input it follows is late by as much) and by the input that arrived since the
+last tick (the node takes input once a tick, so up to one tick period of it). The
+resolution is the driver's largest lateness plus one tick period, over the span; the target
+counts as met when the factor is within it of 1 and no input was skipped. The node's own
+lag is not part of it: a node that falls behind builds exactly that lag (the lag p99 and
+skipped input are the sharper signs of falling behind).
 """
 
 from __future__ import annotations
@@ -428,12 +429,12 @@ def _ms(seconds: float) -> str:
 
 def rtf_resolution(s: dict[str, Any]) -> float | None:
     """How far from 1 the real-time factor of a node that keeps pace can read (module
-    docstring): the driver's largest lateness, the node's largest own lag and one tick
-    period, over the span of the periods inside the input; None without such a span."""
-    span, own = s["periods_inside_seconds"], s["node_lag_max"]
-    if not span or own is None:
+    docstring): the driver's largest lateness and one tick period, over the span of the
+    periods inside the input; None without such a span."""
+    span = s["periods_inside_seconds"]
+    if not span:
         return None
-    return (s["driver_max_late"] + own + 1.0 / s["settings"]["publish_rate"]) / span
+    return (s["driver_max_late"] + 1.0 / s["settings"]["publish_rate"]) / span
 
 
 def table(s: dict[str, Any]) -> str:

@@ -11,24 +11,25 @@ flycast_node:
     #   scenario: {solver: {ds: 0.02}, schedule: {dt_fine: 0.0005}}
     # (on the command line: -p scenario.solver.ds:=0.02). Changing one at run time
     # rebuilds the line (it is laid out again).
-    # The default here is a preview that keeps pace with a cast like the benchmark's on a
-    # small machine (2 cores):
-    # Hermite-Simpson at ds 0.05 m (201 points on the 5 m line), generalised-alpha
-    # (rho_infinity 0.5) on fixed 1 ms steps. Offline it is 23 cm off the converged cast at
-    # 0.94 s and its rod-tip tension 0.4 % RMS (benchmarks/results/accuracy_cost.md); live,
-    # the solver alone runs at about 2x real time, and the node kept pace at step_budget 0.8
-    # (benchmarks/results/node_e2e.md). Converged answers need ds 0.02 and 0.4 ms steps,
-    # about 1x real time: flycast_sim's defaults.
-    # While the line settles after a cast (slack, chattering) a step costs 1.5x one of the
-    # stroke: on the soak's back-to-back casts this preview skips 12 % of the input
-    # (benchmarks/results/soak.md). A coarser preview keeps pace there (0.2 % skipped) and on
-    # slower machines: scenario: {solver: {discretisation: box, time_scheme: newmark},
-    # schedule: {dt: 0.005}}, the solver alone at about 9x real time, but 1.6 m off at
-    # 0.94 s after the stop.
+    # The default here is coarse so that the node keeps pace in real time on a small machine
+    # (2 cores), casting after casting: 101 nodes on the 5 m line (ds 0.05 m), fixed 5 ms
+    # steps, the paper's scheme (from the scenario), the solver alone at several times real
+    # time. It is a preview: before the stop the line is within a few cm of the converged
+    # cast, but after it the loop is 1.6 m off at 0.94 s (benchmarks/results/
+    # accuracy_cost.md; converged answers need Hermite-Simpson at ds 2 cm and
+    # generalised-alpha on 0.4 ms steps, about 0.8x real time: flycast_sim's defaults).
+    # A finer preview, 23 cm off at 0.94 s: -p scenario.solver.discretisation:=hermite_simpson
+    # -p scenario.solver.time_scheme:=generalized_alpha -p scenario.schedule.dt:=0.001
+    # -p step_budget:=0.8. On a 2-core machine it keeps pace with one cast like the
+    # benchmark's (lag p99 38 ms: benchmarks/results/node_e2e_alpha_preview.md), but not with
+    # casts in quick succession: while the line settles after a cast its steps cost 1.5x
+    # more, and on the soak it skipped 12 % of the input, each skip a jerk of the rod tip
+    # that the line answers with tension spikes of up to 51 N (benchmarks/results/
+    # soak_alpha_preview.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
-      solver: {ds: 0.05, discretisation: hermite_simpson, time_scheme: generalized_alpha}
-      schedule: {type: fixed, dt: 0.001}
+      solver: {ds: 0.05}
+      schedule: {type: fixed, dt: 0.005}
     # Input: geometry_msgs/TwistStamped; the cast plane is the x-z plane of its frame.
     twist_topic: rod_tip/twist
     # Optional geometry_msgs/PoseStamped (motion capture), differentiated to a velocity.
@@ -53,11 +54,10 @@ flycast_node:
     marker_width: 0.01        # m
     tension_full_scale: 2.0   # N drawn red (green at 0, yellow at half, blue = compression)
     diagnostics_period: 1.0   # s
-    # Real time: each tick steps for at most step_budget of its period (the rest takes the
-    # input, publishes and records: a 60 Hz tick has 3.3 ms of its 16.7 left at 0.8); when
-    # the simulation lags the input by more than max_lag s, it skips input (reported in
-    # /diagnostics as WARN "cannot keep pace").
-    step_budget: 0.8
+    # Real time: each tick takes the input and steps until step_budget of its period has
+    # passed (the rest publishes and records); when the simulation lags the input by more
+    # than max_lag s, it skips input (reported in /diagnostics as WARN "cannot keep pace").
+    step_budget: 0.6
     max_lag: 0.2
     # rerun recording (flycast_ros/viz/rerun_log.py): none, rrd[:PATH] (a .rrd file), spawn (a
     # viewer), connect[:URL] (a running viewer), auto; several joined by ",". Frames are

@@ -4,6 +4,8 @@ samples and clock times are fed to a LiveCast directly."""
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -54,6 +56,28 @@ def feed(live: LiveCast, t_from: float, t_to: float, vel, rate: float = 200.0, t
         if k % tick_every == 0:
             outputs.append(live.tick(t, FOREVER))
     return outputs
+
+
+def test_warm_up_readies_the_scheme_of_the_scenario() -> None:
+    """After warmed_up the kernels of the scenario's own time scheme are compiled (or loaded
+    from numba's cache), not only those of the first step from rest (backward Euler), so the
+    first real ticks do not stall. Run in a fresh interpreter: here other tests have called
+    the kernels already."""
+    code = (
+        "from flycast_ros.config.scenario import build_simulator, load_scenario\n"
+        "from flycast_ros.core import time_scheme\n"
+        "from flycast_ros.live.cast import warmed_up\n"
+        f"s = load_scenario({str(default_scenario_file())!r}, {{'solver.time_scheme':"
+        " 'generalized_alpha', 'line.length': 2.0, 'solver.ds': 0.1, 'schedule.type': 'fixed',"
+        " 'schedule.dt': 0.005})\n"
+        "before = len(time_scheme._alpha_rates.signatures)\n"
+        "sim = warmed_up(build_simulator(s))\n"
+        "print(before, len(time_scheme._alpha_rates.signatures), sim.time)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)  # fmt: skip
+    before, after, t = out.stdout.split()
+    assert (int(before), float(t)) == (0, 0.0) and int(after) >= 1
 
 
 def test_follows_input_in_whole_steps_and_stamps_with_input_time() -> None:

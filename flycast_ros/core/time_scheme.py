@@ -119,9 +119,10 @@ class History:
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _predict(theta, theta_t, theta_tt, velocity, acceleration, dt, fraction):  # pragma: no cover
-    """:meth:`History.predict` (compiled: each result one fused pass)."""
-    return (theta + fraction * (dt * theta_t + 0.5 * dt * dt * theta_tt),
-            velocity + (fraction * dt) * acceleration)  # fmt: skip
+    """:meth:`History.predict` (compiled: fused passes)."""
+    theta_end = theta + dt * theta_t + 0.5 * dt * dt * theta_tt
+    velocity_end = velocity + dt * acceleration
+    return theta + fraction * (theta_end - theta), velocity + fraction * (velocity_end - velocity)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

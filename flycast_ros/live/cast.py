@@ -127,10 +127,12 @@ class Logger(Protocol):
 
 
 def warmed_up(sim: Simulator) -> Simulator:
-    """``sim`` after one step at rest and a reset, so that lazy imports and first-call costs
-    of the solver do not stall the first real tick."""
+    """``sim`` after two steps at rest and a reset, so that lazy imports and first-call costs
+    (numba compiling on a cold cache: seconds) do not stall the first real ticks. Two: the
+    first step from rest is backward Euler, the second the scenario's own scheme."""
     try:
-        sim.step(HeldStill(), None)
+        for _ in range(2):
+            sim.step(HeldStill(), None)
     except SolverFailure:
         pass
     sim.reset()

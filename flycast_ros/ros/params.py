@@ -59,7 +59,7 @@ class Settings:
     axis_forward: str = "+x"
     axis_up: str = "+z"
     publish_rate: float = 60.0
-    step_budget: float = 0.8
+    step_budget: float = 0.6
     max_lag: float = 0.2
     max_speed: float = 80.0
     input_timeout: float = 0.25
