@@ -61,12 +61,14 @@ skipped input) over wall time across the diagnostics periods lying wholly inside
 and last publish), and the lowest ``real_time_factor`` of those periods. A node that keeps
 pace measures 1 only to within the factor's resolution: it cannot run ahead of its input,
 and at each end of the span its simulated time is off the wall clock by the driver's
-lateness (the input it follows is late by as much) and by the input that arrived since the
-last tick (the node takes input once a tick, so up to one tick period of it). The
-resolution is the driver's largest lateness plus one tick period, over the span; the target
-counts as met when the factor is within it of 1 and no input was skipped. The node's own
-lag is not part of it: a node that falls behind builds exactly that lag (the lag p99 and
-skipped input are the sharper signs of falling behind).
+lateness (the input it follows is late by as much), by the input that arrived since the
+last tick (the node takes input once a tick, so up to one tick period of it) and by up to
+one scheduled step (it takes whole steps only, so it trails its input by less than one).
+The resolution is the driver's largest lateness plus one tick period plus the largest
+scheduled step, over the span; the target counts as met when no input was skipped and the
+factor is within it of 1. Any further lag of the node is not part of it: a node that falls
+behind builds exactly that lag (the lag p99 and skipped input are the sharper signs of
+falling behind).
 """
 
 from __future__ import annotations
@@ -429,12 +431,13 @@ def _ms(seconds: float) -> str:
 
 def rtf_resolution(s: dict[str, Any]) -> float | None:
     """How far from 1 the real-time factor of a node that keeps pace can read (module
-    docstring): the driver's largest lateness and one tick period, over the span of the
-    periods inside the input; None without such a span."""
-    span = s["periods_inside_seconds"]
+    docstring): the driver's largest lateness, one tick period and the largest scheduled
+    step, over the span of the periods inside the input; None without such a span."""
+    span, st = s["periods_inside_seconds"], s["settings"]
     if not span:
         return None
-    return (s["driver_max_late"] + 1.0 / s["settings"]["publish_rate"]) / span
+    step = st["schedule"].get("dt", st["schedule"].get("dt_coarse", 0.0))
+    return (s["driver_max_late"] + 1.0 / st["publish_rate"] + step) / span
 
 
 def table(s: dict[str, Any]) -> str:
@@ -446,11 +449,11 @@ def table(s: dict[str, Any]) -> str:
     resolution = rtf_resolution(s)
     if rtf is None or resolution is None:
         rtf_met = "n/a (no diagnostics period inside the input)"
+    elif s["skips"]:
+        rtf_met = (f"no ({s['skipped_input_seconds']:.3f} s of input skipped;"
+                   f" factor {rtf:.3f})")  # fmt: skip
     elif rtf >= RTF_TARGET:
         rtf_met = "yes"
-    elif s["skips"]:
-        rtf_met = (f"no, by {100 * (RTF_TARGET - rtf):.1f} %"
-                   f" ({s['skipped_input_seconds']:.3f} s of input skipped)")  # fmt: skip
     elif rtf + resolution >= RTF_TARGET:
         rtf_met = (f"yes: within the resolution, {100 * resolution:.1f} %, of 1 (no input"
                    " skipped)")  # fmt: skip

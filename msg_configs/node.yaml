@@ -1,6 +1,6 @@
 # Parameters of flycast_node (ros2 run flycast_ros flycast_node --ros-args --params-file
 # msg_configs/node.yaml). Units SI; frames REP-103. Parameters: flycast_ros/ros/params.py;
-# input rules, stepping and the overload policy: flycast_ros/live.py (module docstring).
+# input rules, stepping and the overload policy: flycast_ros/live/cast.py (module docstring).
 flycast_node:
   ros__parameters:
     # The line, fly, air, solver and schedule come from a scenario file (empty: the
@@ -12,7 +12,8 @@ flycast_node:
     # (on the command line: -p scenario.solver.ds:=0.02). Changing one at run time
     # rebuilds the line (it is laid out again).
     # The default here is coarse so that the node keeps pace in real time on a small machine
-    # (2 cores), casting after casting: 101 nodes on the 5 m line (ds 0.05 m), fixed 5 ms
+    # (2 cores), also with casts in quick succession (the soak skips 0.2-0.6 % of its input:
+    # benchmarks/results/soak.md): 101 nodes on the 5 m line (ds 0.05 m), fixed 5 ms
     # steps, the paper's scheme (from the scenario), the solver alone at several times real
     # time. It is a preview: before the stop the line is within a few cm of the converged
     # cast, but after it the loop is 1.6 m off at 0.94 s (benchmarks/results/
@@ -21,11 +22,11 @@ flycast_node:
     # A finer preview, 23 cm off at 0.94 s: -p scenario.solver.discretisation:=hermite_simpson
     # -p scenario.solver.time_scheme:=generalized_alpha -p scenario.schedule.dt:=0.001
     # -p step_budget:=0.8. On a 2-core machine it keeps pace with one cast like the
-    # benchmark's (lag p99 38 ms: benchmarks/results/node_e2e_alpha_preview.md), but not with
-    # casts in quick succession: while the line settles after a cast its steps cost 1.5x
-    # more, and on the soak it skipped 12 % of the input, each skip a jerk of the rod tip
-    # that the line answers with tension spikes of up to 51 N (benchmarks/results/
-    # soak_alpha_preview.md).
+    # benchmark's only just (lag p99 29-73 ms in five runs, against 50: benchmarks/results/
+    # node_e2e_alpha_preview.md), and not with casts in quick succession: while the line
+    # settles after a cast its steps cost 1.5x more, and on the soak it skipped 2.4-12 % of
+    # the input, each skip a jerk of the rod tip that the line answers with rod-tip force
+    # spikes of 10.9-51 N (benchmarks/results/soak_alpha_preview.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
       solver: {ds: 0.05}
