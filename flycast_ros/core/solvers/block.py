@@ -176,7 +176,7 @@ def _evaluate_and_factorise(simpson, y, rates, sections, tip_velocity, fly, F, J
     residual at y is left in R. One compiled call per factorisation."""
     _evaluate(simpson, y, rates, sections, F, J, h, R, A, B, True)
     _, C0 = rod_tip_condition(y[0], tip_velocity)
-    _, Cl = fly_condition(y[-1], rates[0], rates[3][-1], fly[0], fly[1], fly[2])
+    _, Cl = fly_condition(y[-1], rates[0], rates[3][-1], *fly)
     return _factorise(A, B, C0, Cl, W, piv, final, final_piv)
 
 
@@ -190,7 +190,7 @@ def _newton_update(simpson, y, rates, sections, tip_velocity, fly, F, J, h, R, A
     if evaluate:
         _evaluate(simpson, y, rates, sections, F, J, h, R, A, B, False)
     r0, _ = rod_tip_condition(y[0], tip_velocity)
-    rl, _ = fly_condition(y[-1], rates[0], rates[3][-1], fly[0], fly[1], fly[2])
+    rl, _ = fly_condition(y[-1], rates[0], rates[3][-1], *fly)
     _solve(R, r0, rl, W, piv, final, final_piv, top, z)
     if not simpson:
         return z
@@ -248,8 +248,8 @@ class BlockSolver(ReusingNewtonSolver):
                        tip_velocity: np.ndarray):  # fmt: skip
         """Factorise with :func:`_evaluate_and_factorise`, update with :func:`_newton_update`:
         one compiled call each, the step's arguments gathered once."""
+        simpson = self.discretisation.name == HermiteSimpson.name
         problem = (
-            self.discretisation.name == HermiteSimpson.name,
             (td.c, td.omega_const, td.alpha_const, td.accel_const),
             model.section_arrays,
             np.asarray(tip_velocity, dtype=float),
@@ -260,14 +260,13 @@ class BlockSolver(ReusingNewtonSolver):
 
         def factorise(y: np.ndarray) -> bool:
             ws.factors_of = None
-            if _evaluate_and_factorise(problem[0], y, *problem[1:], *buffers) != 0:
+            if _evaluate_and_factorise(simpson, y, *problem, *buffers) != 0:
                 return False
             ws.factors_of = model
             return True
 
         def update(y: np.ndarray, fresh: bool) -> np.ndarray:
             # after factorise() (fresh) R holds the residual at this iterate already
-            return _newton_update(problem[0], y, *problem[1:], *buffers, ws.top, ws.z, ws.dy,
-                                  not fresh)  # fmt: skip
+            return _newton_update(simpson, y, *problem, *buffers, ws.top, ws.z, ws.dy, not fresh)
 
         return factorise, update
