@@ -42,7 +42,9 @@ Definitions
 -----------
 Clock: ``time.monotonic()`` (CLOCK_MONOTONIC, one clock for all processes of a Linux
 machine), in the driver and in this process. DDS source timestamps are CLOCK_REALTIME; they
-are moved onto the monotonic clock by the difference of the two clocks, read once.
+are moved onto the monotonic clock by the difference of the two clocks read at each receipt
+(the realtime clock can be slewed against the monotonic one: by 5 ms/s on this machine once,
+which over a run made a difference read once 20-30 ms off).
 
 Lag: the node stamps every output with the input time its line state belongs to. For each
 line state of the cast (stamp within the input's first and last stamp; each stamp counted
@@ -271,14 +273,15 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     node_log_path, times_path = work / "node.log", work / "input_times.npz"
     node_log, drive_log = node_log_path.open("w"), (work / "driver.log").open("w")
     listener = make_listener(args.domain_id)
-    received: list[tuple[float, int, int]] = []  # (receipt time, stamp ns, source time ns)
+    # (receipt time, stamp ns, source time ns, CLOCK_REALTIME - CLOCK_MONOTONIC ns then)
+    received: list[tuple[float, int, int, int]] = []
     listener.node.create_subscription(
         PointCloud2, "/line/state",
         lambda m, info: received.append((time.monotonic(), stamp_ns(m),
-                                         info["source_timestamp"])),
+                                         info["source_timestamp"],
+                                         time.time_ns() - time.monotonic_ns())),
         QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
     )  # fmt: skip
-    realtime_offset_ns = time.time_ns() - time.monotonic_ns()
     node = subprocess.Popen(node_cmd, stdout=node_log, stderr=node_log, start_new_session=True)
     driver, wall_popen = None, time.monotonic()
     try:
@@ -322,7 +325,7 @@ def run(args: argparse.Namespace, work: Path) -> dict[str, Any]:
         frames, recording_error = 0, f"{type(exc).__name__}: {exc}"
     inputs = dict(np.load(times_path))
     log_text = node_log_path.read_text(errors="replace")
-    s = summarise(inputs, received, realtime_offset_ns, listener, cpu, log_text)
+    s = summarise(inputs, received, listener, cpu, log_text)
     s.update({
         "bag": str(args.bag), "duration_option": args.duration, "settings": settings,
         "params_file": str(args.params_file), "set": args.set, "domain_id": args.domain_id,
@@ -347,13 +350,13 @@ def spread(x: Any) -> dict[str, float]:
             "max": float(np.max(x)), "min": float(np.min(x))}  # fmt: skip
 
 
-def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int]],
-              realtime_offset_ns: int, listener: Any, cpu: list[tuple[float, float]],
+def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int, int]],
+              listener: Any, cpu: list[tuple[float, float]],
               log_text: str) -> dict[str, Any]:  # fmt: skip
     """Lag, real-time factor, counts and CPU share from what was sent (``inputs``: the
-    driver's file) and received (``received``: line/state receipts; ``listener``: soak.py's).
-    ``realtime_offset_ns``: CLOCK_REALTIME - CLOCK_MONOTONIC, to place the DDS source
-    timestamps (realtime) on the monotonic clock."""
+    driver's file) and received (``received``: line/state receipts, each with CLOCK_REALTIME
+    - CLOCK_MONOTONIC at receipt, to place the DDS source timestamps (realtime) on the
+    monotonic clock; ``listener``: soak.py's)."""
     import numpy as np
 
     input_ns, sent, due = inputs["stamp_ns"], inputs["sent"], inputs["due"]
@@ -365,12 +368,12 @@ def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int]],
 
     wall = np.array([r[0] for r in received])
     ns = np.array([r[1] for r in received], dtype=np.int64)
-    source = np.array([r[2] for r in received], dtype=np.int64)
+    source = np.array([r[2] - r[3] for r in received], dtype=np.int64)  # on CLOCK_MONOTONIC
     in_cast = (ns >= first - STAMP_SLACK) & (ns <= last + STAMP_SLACK)
     stamps, index = np.unique(ns[in_cast], return_index=True)  # first receipt of each stamp
     input_sent = np.interp(rel(stamps), rel(input_ns), sent)
     lag = wall[in_cast][index] - input_sent
-    published = (source[in_cast][index] - realtime_offset_ns) * 1e-9 - input_sent
+    published = source[in_cast][index] * 1e-9 - input_sent
 
     sim, inp = listener.diagnostics["simulation"], listener.diagnostics["input"]
     # diagnostics periods wholly inside the input: [previous receipt, receipt] within it

@@ -12,7 +12,7 @@ flycast_node:
     # (on the command line: -p scenario.solver.ds:=0.02). Changing one at run time
     # rebuilds the line (it is laid out again).
     # The default here is coarse so that the node keeps pace in real time on a small machine
-    # (2 cores), also with casts in quick succession (the soak skips 0.2-0.6 % of its input:
+    # (2 cores), also with casts in quick succession (the soak skips none of its input:
     # benchmarks/results/soak.md): 101 nodes on the 5 m line (ds 0.05 m), fixed 5 ms
     # steps, the paper's scheme (from the scenario), the solver alone at several times real
     # time. It is a preview: before the stop the line is within a few cm of the converged
@@ -21,12 +21,10 @@ flycast_node:
     # generalised-alpha on 0.4 ms steps, about 0.8x real time: flycast_sim's defaults).
     # A finer preview, 23 cm off at 0.94 s: -p scenario.solver.discretisation:=hermite_simpson
     # -p scenario.solver.time_scheme:=generalized_alpha -p scenario.schedule.dt:=0.001
-    # -p step_budget:=0.8. On a 2-core machine it keeps pace with one cast like the
-    # benchmark's only just (lag p99 29-73 ms in five runs, against 50: benchmarks/results/
-    # node_e2e_alpha_preview.md), and not with casts in quick succession: while the line
-    # settles after a cast its steps cost 1.5x more, and on the soak it skipped 2.4-12 % of
-    # the input, each skip a jerk of the rod tip that the line answers with rod-tip force
-    # spikes of 10.9-51 N (benchmarks/results/soak_alpha_preview.md).
+    # -p step_budget:=0.8. On a 2-core machine whether it keeps the lag target depends on the
+    # machine's state (lag p99 12.6-14.0 ms on a fast state, 29-73 ms on slow ones, against
+    # 50: benchmarks/results/node_e2e_alpha_preview.md); on a fast state it kept pace with
+    # the soak's casts in quick succession (benchmarks/results/soak_alpha_preview.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
       solver: {ds: 0.05}

@@ -169,6 +169,25 @@ def test_overload_skips_input_and_lag_stays_bounded() -> None:
     assert level == WARN and "keep pace" in msg and values["skipped_input"] > 0.0
 
 
+def test_short_gap_is_caught_up_not_skipped() -> None:
+    """A gap just over input_timeout: the hold's jump (the simulation follows the clock) is
+    stepped through, also when input resumes before it is caught up (the soak's skips at
+    the end of short gaps); once within max_lag, a lag beyond it skips again."""
+    live = make_live(input_timeout=0.1, max_lag=0.05)
+    past = time.perf_counter() - 1.0  # a deadline that allows no step
+    feed(live, T0, T0 + 0.2, lambda t: (1.0, 0.0, 0.0))
+    live.tick(T0 + 0.32, past)  # no input for 0.12 s: held, 0.12 s behind the clock
+    assert live.rod_tip.holding
+    live.offer_twist(T0 + 0.33, "world", (1.0, 0.0, 0.0), T0 + 0.33)
+    live.tick(T0 + 0.33, past)  # input back, still 0.13 s behind: more than max_lag
+    assert not live.rod_tip.holding and live.counts["skips"] == 0
+    live.tick(T0 + 0.33, FOREVER)  # caught up by stepping
+    assert live.counts["skips"] == 0 and live.sim.time + live.rod_tip.offset > T0 + 0.32
+    feed(live, T0 + 0.335, T0 + 0.5, lambda t: (1.0, 0.0, 0.0), tick_every=1000)
+    live.tick(T0 + 0.5, past)  # 0.17 s behind with input coming: skipped
+    assert live.counts["skips"] == 1
+
+
 @pytest.mark.parametrize("discretisation", ["box", "hermite_simpson"])
 def test_diagnostics_count_nodes_and_points(discretisation: str) -> None:
     """``points`` is what line/state carries; ``nodes`` the unknowns' nodes, which with
@@ -217,10 +236,13 @@ def test_recorder_gets_frames_per_tick_and_resets() -> None:
 
 def test_loop_metrics_of_the_benchmark_stroke() -> None:
     """The benchmark's rod-tip stroke, fed as samples: a loop forms, moves forward and
-    turns over; the metrics are those of core.loop for the line published with them."""
+    turns over; the metrics are those of core.loop for the line published with them. At
+    node.yaml's ds (5 cm): at 10 cm the line is 5.8 m off the converged cast after the stop
+    and its loop's speed changes sign from frame to frame (median 2.2 m/s, or -0.7 m/s when
+    one step is taken in two halves), against 9-17 m/s here."""
     scenario = load_scenario(
         default_scenario_file(),
-        overrides={"solver.ds": 0.1, "schedule.type": "fixed", "schedule.dt": 0.005},
+        overrides={"solver.ds": 0.05, "schedule.type": "fixed", "schedule.dt": 0.005},
     )
     live = LiveCast(build_simulator(scenario), Settings(max_lag=30.0))
     tip = scenario.rod_tip

@@ -49,6 +49,20 @@ def test_failed_step_is_retried_with_half_the_step(nan):
     assert np.all(np.isfinite(sim.y))
 
 
+def test_steps_after_a_failed_one_start_from_the_size_that_worked():
+    """The step after a retried one is the size that worked, then each doubles back to the
+    schedule's: a violent stretch does not fail every step's first tries again."""
+    sim, sc = _sim(FlakySolver(2))
+    sizes = [sim.step(sc.rod_tip).dt for _ in range(5)]
+    np.testing.assert_allclose(sizes, [2.5e-4, 2.5e-4, 5e-4, 1e-3, 1e-3])
+    assert sim.next_dt(sc.rod_tip) == pytest.approx(1e-3)
+    sim, sc = _sim(FlakySolver(2))
+    sim.step(sc.rod_tip)
+    assert sim.next_dt(sc.rod_tip) == pytest.approx(2.5e-4)  # what a live driver waits for
+    sim.reset()
+    assert sim.next_dt(sc.rod_tip) == pytest.approx(1e-3)
+
+
 def test_unsolvable_step_raises_and_leaves_the_state_untouched():
     sim, sc = _sim(FlakySolver(100, nan=True), max_retries=3)
     y_before = sim.y.copy()

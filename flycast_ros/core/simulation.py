@@ -7,6 +7,7 @@ happens here, at the edge of the core.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -198,6 +199,7 @@ class Simulator:
         self.tip_position = np.zeros(2)  # paper frame
         self._tip_velocity = np.zeros(2)  # paper frame, at self.time
         self.last_dt, self.last_iterations = 0.0, 0
+        self._step_cap = math.inf  # s: after a retried step, its size, doubling back
         self.schedule.reset()
 
     def _step_scheme(self) -> TimeScheme:
@@ -211,17 +213,25 @@ class Simulator:
         return GeneralizedTrapezoid(1.0) if self.time == 0.0 else self.scheme
 
     def next_dt(self, rod_tip: RodTipMotion) -> float:
-        """Size (s) of the step the schedule would take next, before any retry (a live driver
-        takes only whole steps: it waits until its input covers this one)."""
-        return float(self.schedule.propose(self.time, rod_tip))
+        """Size (s) of the step the simulator would take next, before any retry (a live
+        driver takes only whole steps: it waits until its input covers this one)."""
+        return min(float(self.schedule.propose(self.time, rod_tip)), self._step_cap)
 
     def step(self, rod_tip: RodTipMotion, t_max: float | None = None) -> StepReport:
-        """Take one step on the schedule, not past ``t_max`` (s); retried smaller on failure."""
-        dt = self.schedule.propose(self.time, rod_tip)
+        """Take one step on the schedule, not past ``t_max`` (s); retried smaller on failure.
+
+        After a step whose solve failed at a larger size, the next steps start from the size
+        that worked and double back to the schedule's, so a violent stretch (a fast stop)
+        does not fail the first tries of every step in it again (a step the schedule
+        rejects is the schedule's to resize).
+        """
+        proposed = self.schedule.propose(self.time, rod_tip)
+        dt = min(proposed, self._step_cap)
         if t_max is not None:
             dt = min(dt, t_max - self.time)
         if dt <= 0.0:
             raise ValueError(f"no time left to step: t={self.time}, t_max={t_max}")
+        failed = False
         for retries in range(self.max_retries + 1):
             attempt = self._attempt(rod_tip, dt)
             result = attempt.result
@@ -230,13 +240,18 @@ class Simulator:
                                       attempt.velocity_error)  # fmt: skip
                 if self.schedule.accept(outcome):
                     self._commit(attempt, dt)
+                    if failed:
+                        self._step_cap = dt
+                    elif self._step_cap < math.inf:
+                        doubled = 2.0 * self._step_cap
+                        self._step_cap = doubled if doubled < proposed else math.inf
                     return StepReport(
                         self.time, dt, result.iterations, retries, attempt.theta_error,
                         attempt.velocity_error, result.factorizations,
                     )  # fmt: skip
                 dt = min(dt, self.schedule.propose(self.time, rod_tip))
             else:
-                dt *= 0.5
+                dt, failed = 0.5 * dt, True
         raise SolverFailure(
             f"step at t={self.time:.6f} s not solved after {self.max_retries} retries "
             f"(last dt={dt:.3g} s, {result.notes.get('reason', 'not converged')})"
