@@ -120,10 +120,12 @@ def table(settings: dict) -> list[str]:
 
 def _tip_bend(sim: Simulator, eps: float) -> None:
     """Bend the line near the rod tip: theta += eps exp(-(s / TIP_WIDTH)^2), in the state and
-    in the level the time scheme steps from."""
+    in the levels the time scheme steps from (BDF2 keeps the one before too)."""
     bend = eps * np.exp(-((sim.model.grid.s / TIP_WIDTH) ** 2))
     sim.y[:, THETA] += bend
     sim.history.theta = sim.history.theta + bend
+    if sim.history.previous is not None:
+        sim.history.previous.theta = sim.history.previous.theta + bend
 
 
 def _distance(a: Simulator, b: Simulator) -> float:

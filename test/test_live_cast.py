@@ -172,7 +172,8 @@ def test_overload_skips_input_and_lag_stays_bounded() -> None:
 def test_short_gap_is_caught_up_not_skipped() -> None:
     """A gap just over input_timeout: the hold's jump (the simulation follows the clock) is
     stepped through, also when input resumes before it is caught up (the soak's skips at
-    the end of short gaps); once within max_lag, a lag beyond it skips again."""
+    the end of short gaps); once caught up, a lag between max_lag and max_lag +
+    input_timeout skips again."""
     live = make_live(input_timeout=0.1, max_lag=0.05)
     past = time.perf_counter() - 1.0  # a deadline that allows no step
     feed(live, T0, T0 + 0.2, lambda t: (1.0, 0.0, 0.0))
@@ -183,8 +184,8 @@ def test_short_gap_is_caught_up_not_skipped() -> None:
     assert not live.rod_tip.holding and live.counts["skips"] == 0
     live.tick(T0 + 0.33, FOREVER)  # caught up by stepping
     assert live.counts["skips"] == 0 and live.sim.time + live.rod_tip.offset > T0 + 0.32
-    feed(live, T0 + 0.335, T0 + 0.5, lambda t: (1.0, 0.0, 0.0), tick_every=1000)
-    live.tick(T0 + 0.5, past)  # 0.17 s behind with input coming: skipped
+    feed(live, T0 + 0.335, T0 + 0.44, lambda t: (1.0, 0.0, 0.0), tick_every=1000)
+    live.tick(T0 + 0.44, past)  # 0.105 s behind with input coming: skipped
     assert live.counts["skips"] == 1
 
 

@@ -61,6 +61,9 @@ def test_steps_after_a_failed_one_start_from_the_size_that_worked():
     assert sim.next_dt(sc.rod_tip) == pytest.approx(2.5e-4)  # what a live driver waits for
     sim.reset()
     assert sim.next_dt(sc.rod_tip) == pytest.approx(1e-3)
+    sim, sc = _sim(FlakySolver(1))  # a step cut short to end on t_max fails once
+    sim.step(sc.rod_tip, t_max=2e-5)
+    assert sim.next_dt(sc.rod_tip) == pytest.approx(5e-4)  # half the step, not of the cut
 
 
 def test_unsolvable_step_raises_and_leaves_the_state_untouched():

@@ -220,18 +220,18 @@ class Simulator:
     def step(self, rod_tip: RodTipMotion, t_max: float | None = None) -> StepReport:
         """Take one step on the schedule, not past ``t_max`` (s); retried smaller on failure.
 
-        After a step whose solve failed at a larger size, the next steps start from the size
-        that worked and double back to the schedule's, so a violent stretch (a fast stop)
-        does not fail the first tries of every step in it again (a step the schedule
-        rejects is the schedule's to resize).
+        After a step whose solve failed and was halved, the next steps start from the
+        halved size (of the step as proposed, before any cut to ``t_max``) and double back to
+        the schedule's, so a violent stretch (a fast stop) does not fail the first tries of
+        every step in it again (a step the schedule rejects is the schedule's to resize).
         """
         proposed = self.schedule.propose(self.time, rod_tip)
-        dt = min(proposed, self._step_cap)
+        dt = start = min(proposed, self._step_cap)
         if t_max is not None:
             dt = min(dt, t_max - self.time)
         if dt <= 0.0:
             raise ValueError(f"no time left to step: t={self.time}, t_max={t_max}")
-        failed = False
+        halvings = 0
         for retries in range(self.max_retries + 1):
             attempt = self._attempt(rod_tip, dt)
             result = attempt.result
@@ -240,8 +240,8 @@ class Simulator:
                                       attempt.velocity_error)  # fmt: skip
                 if self.schedule.accept(outcome):
                     self._commit(attempt, dt)
-                    if failed:
-                        self._step_cap = dt
+                    if halvings:
+                        self._step_cap = start / 2**halvings
                     elif self._step_cap < math.inf:
                         doubled = 2.0 * self._step_cap
                         self._step_cap = doubled if doubled < proposed else math.inf
@@ -251,7 +251,7 @@ class Simulator:
                     )  # fmt: skip
                 dt = min(dt, self.schedule.propose(self.time, rod_tip))
             else:
-                dt, failed = 0.5 * dt, True
+                dt, halvings = 0.5 * dt, halvings + 1
         raise SolverFailure(
             f"step at t={self.time:.6f} s not solved after {self.max_retries} retries "
             f"(last dt={dt:.3g} s, {result.notes.get('reason', 'not converged')})"

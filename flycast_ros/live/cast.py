@@ -42,8 +42,8 @@ Overload policy
 When the simulation lags the newest input by more than ``max_lag`` s (while the rod tip is
 held for missing input: lags the clock by more than ``max_lag + input_timeout``; the jump
 by ``input_timeout`` when the gap is noticed is stepped through, also when input resumes
-before it is: the wider bound holds until the simulation is back within ``max_lag``), input
-is skipped: the
+before it is: after the hold the wider bound shrinks with what is left of the jump, so lag
+that builds up anew counts against ``max_lag`` alone), input is skipped: the
 input-to-simulation time offset shifts so that the simulation continues from its current
 state with the newest input (the skipped stretch of rod-tip motion is not simulated; the
 rod-tip velocity blends from its value before the skip into the input's over
@@ -279,7 +279,7 @@ class LiveCast:
         self.error_until = 0.0
         self.window = Window()
         self._last_skip_warning = -math.inf
-        self._hold_allowance = False  # held, or catching up with the hold's jump since
+        self._hold_extra = 0.0  # s of lag allowed beyond max_lag: the hold's jump, left to step
 
     def configure(self, settings: LiveSettings) -> None:
         """Apply (validated) settings; the buffer's size stays what it was at start-up."""
@@ -411,15 +411,14 @@ class LiveCast:
         lag = target - sim.time
         # Holding, the target jumps ahead by input_timeout when the gap is noticed: that part
         # is caught up by stepping, not skipped, also after input resumes (a short gap ends
-        # before it is caught up), until the lag is within max_lag again.
+        # before it is caught up). After the hold the allowance only shrinks, with what is
+        # left of the jump: lag that builds up anew counts against max_lag alone.
+        excess = lag - self.settings.max_lag
         if self.rod_tip.holding:
-            self._hold_allowance = True
-        elif lag <= self.settings.max_lag:
-            self._hold_allowance = False
-        allowed = self.settings.max_lag + (
-            self.settings.input_timeout if self._hold_allowance else 0
-        )
-        if lag > allowed:  # overload policy: skip input (module docstring)
+            self._hold_extra = self.settings.input_timeout
+        else:
+            self._hold_extra = min(self._hold_extra, max(excess, 0.0))
+        if excess > self._hold_extra:  # overload policy: skip input (module docstring)
             self._skip(lag)
             target = sim.time
         t0, wall0 = sim.time, time.perf_counter()
