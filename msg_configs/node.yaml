@@ -24,8 +24,8 @@ flycast_node:
     # -p step_budget:=0.8. On a 2-core machine whether it keeps the lag target depends on the
     # machine's state (lag p99 12.6-14.0 ms on a fast state, 29-73 ms on slow ones, against
     # 50: benchmarks/results/node_e2e_alpha_preview.md); on the soak's casts in quick
-    # succession it skipped no input on a fast state and 0.4 % on a slower one, with one
-    # solver failure (benchmarks/results/soak_alpha_preview.md).
+    # succession it skipped no input on a fast state and 0.4-0.8 % on slower ones, with a
+    # solver failure each (benchmarks/results/soak_alpha_preview.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
       solver: {ds: 0.05}
