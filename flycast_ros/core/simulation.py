@@ -199,7 +199,7 @@ class Simulator:
         self.tip_position = np.zeros(2)  # paper frame
         self._tip_velocity = np.zeros(2)  # paper frame, at self.time
         self.last_dt, self.last_iterations = 0.0, 0
-        self._step_cap = math.inf  # s: after a retried step, its size, doubling back
+        self._step_cap = math.inf  # s: after a failed step, its halved size, doubling back
         self.schedule.reset()
 
     def _step_scheme(self) -> TimeScheme:
