@@ -13,9 +13,9 @@ tangent angle theta is changed by ``eps exp(-(s / 0.3 m)^2)`` (:data:`TIP_EPSILO
 bend of the first ~0.5 m of line, the rest of its state as it was. Both copies then step on
 with the same settings; the script prints the largest distance between their lines at the
 times of :data:`TIP_LATER`, over the distance the change made at once. Two sizes of eps give
-the same factors while the perturbation stays linear; the factor is then the cast's own
-(the same for either setting), and a discretisation error left near the rod tip at that time
-grows by as much.
+the same factors while the perturbation stays linear; the factor is then mostly the cast's
+(the two settings agree on when, and within 2.5x on how much: results/sensitivity.md), and a
+discretisation error left near the rod tip at that time grows by about as much.
 
 Through the turnover (:data:`SETTINGS`): each setting is run twice, as given and with the
 fly's mass larger by the relative amount :data:`EPSILON`. Same solver, same fixed time
