@@ -96,6 +96,8 @@ CANDIDATES = (
     + [{"solver.ds": 0.02, **_HS, **_alpha(rho), **_fixed(4e-4)}
        for rho in (0.4, 0.5, 0.6, 0.7)]
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.5), **_fixed(dt)} for dt in (4.5e-4, 2e-4)]
+    + [{"solver.ds": 0.02, **_HS, **_alpha(0.5), **_fixed(4e-4), "solver.tolerance": tol}
+       for tol in (1e-3, 0.05)]  # a looser Newton tolerance (66) than the default 1e-4
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.6), **_fixed(dt)} for dt in (4.5e-4, 5e-4, 2e-4)]
     + [{"solver.ds": 0.025, **_HS, **_alpha(0.6), **_fixed(4e-4)}]
     + [{"solver.ds": ds, **_HS, **_alpha(0.5), **_fixed(1e-3)} for ds in (0.05, 0.04)]
@@ -220,6 +222,8 @@ def describe(settings: dict) -> str:
     parts.append(settings.get("solver.method", "block"))
     if settings.get("solver.discretisation", "box") != "box":
         parts.append(settings["solver.discretisation"])
+    if "solver.tolerance" in settings:
+        parts.append(f"Newton tolerance {settings['solver.tolerance']}")
     return ", ".join(parts)
 
 

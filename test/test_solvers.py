@@ -17,7 +17,7 @@ from flycast_ros.core.simulation import _velocity_and_differences
 from flycast_ros.core.solvers import block
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
-from flycast_ros.core.solvers.common import NewtonSettings, interval_residual
+from flycast_ros.core.solvers.common import NewtonSettings, interval_residual, relative_change
 from flycast_ros.core.time_scheme import BDF2, History
 
 
@@ -104,6 +104,18 @@ def test_block_and_banded_give_the_same_cast():
     """Full Newton in both (no reuse): the same iterates, so the same cast to round-off."""
     banded, blocks = _cast("banded", False), _cast("block", False)
     np.testing.assert_array_equal(banded.step_iterations, blocks.step_iterations)
+    distance, tension = _largest_differences(banded, blocks)
+    assert distance < 1e-9 and tension < 1e-9
+
+
+def test_compiled_and_python_newton_loops_decide_alike():
+    """With reuse, the block solver's compiled loop and the banded solver's Python loop
+    (the same stopping and refactorisation rule, iteration_verdict) take the same iterations
+    and factorisations at every step, and the same cast to round-off."""
+    banded, blocks = _cast("banded", True), _cast("block", True)
+    np.testing.assert_array_equal(banded.step_iterations, blocks.step_iterations)
+    np.testing.assert_array_equal(banded.step_factorizations, blocks.step_factorizations)
+    assert blocks.step_factorizations.sum() < 0.5 * blocks.step_iterations.sum()
     distance, tension = _largest_differences(banded, blocks)
     assert distance < 1e-9 and tension < 1e-9
 
@@ -211,3 +223,19 @@ def test_compiled_kernels_evaluate_the_models_equations():
     s, c = np.sin(y[:, 2]), np.cos(y[:, 2])
     expected = np.stack((s * y[:, 0] + c * y[:, 1], s * y[:, 1] - c * y[:, 0]), -1)
     np.testing.assert_allclose(vel, expected, rtol=1e-15, atol=1e-15)
+
+
+def test_relative_change_is_the_guarded_maximum_and_keeps_a_nan_anywhere():
+    """Eq. (66) with floors: the largest |y - y*| / (|y*| + floor); a NaN at any node makes
+    it NaN (a solve must not read a non-finite iterate as converged), inf stays inf."""
+    rng = np.random.default_rng(3)
+    old, new = rng.normal(size=(40, 6)), rng.normal(size=(40, 6))
+    floors = np.array([0.01, 0.01, 1e-3, 0.1, 1e-3, 1e-3])
+    expected = np.max(np.abs(new - old) / (np.abs(old) + floors))
+    assert relative_change(new, old, floors) == pytest.approx(expected, rel=1e-15)
+    for j in (0, 17, 39):
+        bad = new.copy()
+        bad[j, 3] = np.nan
+        assert np.isnan(relative_change(bad, old, floors))
+        bad[j, 3] = np.inf
+        assert relative_change(bad, old, floors) == np.inf

@@ -45,7 +45,8 @@ def _velocity_and_differences(y, theta_pred, vel_pred, vel):  # pragma: no cover
     theta_err, vel_err = 0.0, 0.0
     for j in range(y.shape[0]):
         theta_err = max(theta_err, abs(y[j, THETA] - theta_pred[j]))
-        vel_err = max(vel_err, np.hypot(vel[j, 0] - vel_pred[j, 0], vel[j, 1] - vel_pred[j, 1]))
+        d1, d2 = vel[j, 0] - vel_pred[j, 0], vel[j, 1] - vel_pred[j, 1]
+        vel_err = max(vel_err, np.sqrt(d1 * d1 + d2 * d2))
     return theta_err, vel_err
 
 
@@ -53,18 +54,29 @@ def _velocity_and_differences(y, theta_pred, vel_pred, vel):  # pragma: no cover
 def _extrapolate(y, rate, curvature, h, last_dt):  # pragma: no cover - compiled
     """y [nn, 6] extrapolated by h (s) from its divided differences over the last three
     levels (``rate``, ``curvature`` [nn, 6]; ``last_dt`` the last step, s): the quadratic
-    through them (compiled: one fused pass)."""
-    return y + h * (rate + (h + last_dt) * curvature)
+    through them, in a new array (compiled: one pass, no temporaries)."""
+    out = np.empty_like(y)
+    for j in range(y.shape[0]):
+        for p in range(y.shape[1]):
+            out[j, p] = y[j, p] + h * (rate[j, p] + (h + last_dt) * curvature[j, p])
+    return out
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _next_level(y, y_solved, fraction, dt, rate, last_dt):  # pragma: no cover - compiled
     """The step's end y [nn, 6] from the solution at ``fraction`` of a step of ``dt`` s (the
     straight line through y and it), and the new divided differences (rate, curvature) of
-    :func:`_extrapolate` (compiled: fused passes)."""
-    y_next = y_solved if fraction == 1.0 else y + (y_solved - y) / fraction
-    rate_next = (y_next - y) / dt
-    return y_next, rate_next, (rate_next - rate) / (dt + last_dt)
+    :func:`_extrapolate`, in new arrays (compiled: one pass, no temporaries)."""
+    y_next, rate_next, curvature_next = np.empty_like(y), np.empty_like(y), np.empty_like(y)
+    for j in range(y.shape[0]):
+        for p in range(y.shape[1]):
+            z = y_solved[j, p]
+            if fraction != 1.0:
+                z = y[j, p] + (z - y[j, p]) / fraction
+            r = (z - y[j, p]) / dt
+            y_next[j, p], rate_next[j, p] = z, r
+            curvature_next[j, p] = (r - rate[j, p]) / (dt + last_dt)
+    return y_next, rate_next, curvature_next
 
 
 class SolverFailure(RuntimeError):
@@ -95,10 +107,7 @@ class Schedule(Protocol):
 
 def rep_to_paper(vec: np.ndarray) -> np.ndarray:
     """REP-103 (x forward, z up) components [..., 2] to the paper's (e1 down, e2 backward)."""
-    out = np.empty(np.shape(vec))
-    out[..., 0] = np.negative(vec[..., 1])
-    out[..., 1] = np.negative(vec[..., 0])
-    return out
+    return np.negative(np.asarray(vec, dtype=float)[..., ::-1])
 
 
 def paper_to_rep(vec: np.ndarray) -> np.ndarray:

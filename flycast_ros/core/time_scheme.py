@@ -119,21 +119,32 @@ class History:
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _predict(theta, theta_t, theta_tt, velocity, acceleration, dt, fraction):  # pragma: no cover
-    """:meth:`History.predict` (compiled: fused passes)."""
-    theta_end = theta + dt * theta_t + 0.5 * dt * dt * theta_tt
-    velocity_end = velocity + dt * acceleration
-    return theta + fraction * (theta_end - theta), velocity + fraction * (velocity_end - velocity)
+    """:meth:`History.predict`, in new arrays [nn] and [nn, 2] (compiled: one pass each, no
+    temporaries)."""
+    theta_pred, velocity_pred = np.empty_like(theta), np.empty_like(velocity)
+    for j in range(theta.shape[0]):
+        theta_end = theta[j] + dt * theta_t[j] + 0.5 * dt * dt * theta_tt[j]
+        theta_pred[j] = theta[j] + fraction * (theta_end - theta[j])
+        for i in range(velocity.shape[1]):
+            velocity_end = velocity[j, i] + dt * acceleration[j, i]
+            velocity_pred[j, i] = velocity[j, i] + fraction * (velocity_end - velocity[j, i])
+    return theta_pred, velocity_pred
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _alpha_rates(c, k, theta, rate_of_theta, theta_t, theta_tt, velocity,
                  acceleration):  # fmt: skip  # pragma: no cover - compiled
     """omega_const, alpha_const [nn] and accel_const [nn, 2] of
-    :meth:`GeneralizedAlpha.derivatives` for the rate map (c, k) (compiled: fused passes)."""
-    omega_const = -c * theta + k * rate_of_theta
-    # theta_tt: the same map applied to theta_t, whose value at alpha_f is c theta + omega_const
-    alpha_const = c * (omega_const - theta_t) + k * theta_tt
-    return omega_const, alpha_const, -c * velocity + k * acceleration
+    :meth:`GeneralizedAlpha.derivatives` for the rate map (c, k) (compiled: one pass)."""
+    omega_const, alpha_const = np.empty_like(theta), np.empty_like(theta)
+    accel_const = np.empty_like(velocity)
+    for j in range(theta.shape[0]):
+        omega_const[j] = -c * theta[j] + k * rate_of_theta[j]
+        # theta_tt: the same map applied to theta_t, whose value at alpha_f is c theta + omega_const
+        alpha_const[j] = c * (omega_const[j] - theta_t[j]) + k * theta_tt[j]
+        for i in range(velocity.shape[1]):
+            accel_const[j, i] = -c * velocity[j, i] + k * acceleration[j, i]
+    return omega_const, alpha_const, accel_const
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -142,6 +153,20 @@ def _alpha_advance(alpha_f, gamma, dt, z_n, rate_n, z_f):  # pragma: no cover - 
     the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's rate update."""
     z_next = z_n + (z_f - z_n) / alpha_f
     return z_next, rate_n + (z_next - z_n - dt * rate_n) / (gamma * dt)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _alpha_level(alpha_f, gamma, dt, c, omega_const, theta_n, rate_n, theta_t_n, theta_tt_n,
+                 velocity_n, acceleration_n, theta_f, velocity_f):  # fmt: skip  # pragma: no cover
+    """:meth:`GeneralizedAlpha.level_after`'s arrays: theta, its rate, theta_t, theta_tt [nn],
+    velocity, acceleration [nn, 2] at level n + 1, by :func:`_alpha_advance` on each (theta_t
+    at alpha_f is c theta_f + omega_const); one compiled call."""
+    theta, rate = _alpha_advance(alpha_f, gamma, dt, theta_n, rate_n, theta_f)
+    omega, omega_rate = _alpha_advance(alpha_f, gamma, dt, theta_t_n, theta_tt_n,
+                                       c * theta_f + omega_const)  # fmt: skip
+    velocity, acceleration = _alpha_advance(alpha_f, gamma, dt, velocity_n, acceleration_n,
+                                            velocity_f)  # fmt: skip
+    return theta, rate, omega, omega_rate, velocity, acceleration
 
 
 class TimeScheme(Protocol):
@@ -277,13 +302,10 @@ class GeneralizedAlpha:
                     velocity: np.ndarray) -> History:  # fmt: skip
         """Level n + 1 from the solution at alpha_f: ``theta`` [nn], inertial ``velocity``
         [nn, 2] there, ``td`` the rates of :meth:`derivatives`."""
-        af, g = self.alpha_f, self.gamma
-        theta_next, theta_rate_next = _alpha_advance(af, g, dt, history.theta,
-                                                     history.rate_of_theta, theta)  # fmt: skip
-        omega_next, omega_rate_next = _alpha_advance(
-            af, g, dt, history.theta_t, history.theta_tt, td.c * theta + td.omega_const
-        )
-        velocity_next, accel_next = _alpha_advance(af, g, dt, history.velocity,
-                                                   history.acceleration, velocity)  # fmt: skip
+        h = history
+        levels = _alpha_level(self.alpha_f, self.gamma, dt, td.c, td.omega_const, h.theta,
+                              h.rate_of_theta, h.theta_t, h.theta_tt, h.velocity,
+                              h.acceleration, theta, velocity)  # fmt: skip
+        theta_next, theta_rate_next, omega_next, omega_rate_next, velocity_next, accel_next = levels
         return History(theta_next, omega_next, omega_rate_next, velocity_next, accel_next, dt,
                        None, theta_rate_next)  # fmt: skip

@@ -45,7 +45,7 @@ from flycast_ros.core.model import (
     LineModel,
 )
 from flycast_ros.core.solvers.collocation import Box
-from flycast_ros.core.solvers.common import ReusingNewtonSolver
+from flycast_ros.core.solvers.common import ReusingNewtonSolver, SolveResult, newton_iterate
 from flycast_ros.core.time_scheme import TimeDerivatives
 
 # Position of unknown p within its node's six columns, and of interval equation k within
@@ -175,6 +175,20 @@ class BandedSolver(ReusingNewtonSolver):
     def workspace_type(self) -> type[_Workspace]:
         """Buffers of :func:`assemble` and the band."""
         return _Workspace
+
+    def iterate(
+        self,
+        ws: _Workspace,
+        model: LineModel,
+        td: TimeDerivatives,
+        tip_velocity: np.ndarray,
+        y: np.ndarray,
+        factors_valid: bool,
+    ) -> SolveResult:
+        """:func:`newton_iterate` with :meth:`linear_algebra`."""
+        factorise, update = self.linear_algebra(ws, model, td, tip_velocity)
+        return newton_iterate(y, factorise, update, self.newton, self.max_theta_step,
+                              self.reuse_factors, factors_valid)  # fmt: skip
 
     def linear_algebra(self, ws: _Workspace, model: LineModel, td: TimeDerivatives,
                        tip_velocity: np.ndarray):  # fmt: skip

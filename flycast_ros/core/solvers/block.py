@@ -16,7 +16,8 @@ nn - 1; back substitution gives the rest.
 
 Each node costs a 9 x 12 elimination of fixed size (about 300 multiply-adds) in compiled
 code; a new right-hand side (a chord iteration) costs about 90. The factors are kept and
-reused as :func:`~flycast_ros.core.solvers.common.newton_iterate` decides.
+reused by the rule of :func:`~flycast_ros.core.solvers.common.newton_iterate`, in one
+compiled loop per step (:func:`_newton_solve`).
 """
 
 from __future__ import annotations
@@ -35,7 +36,12 @@ from flycast_ros.core.solvers.collocation import (
     simpson_evaluate,
     simpson_spread,
 )
-from flycast_ros.core.solvers.common import ReusingNewtonSolver
+from flycast_ros.core.solvers.common import (
+    ReusingNewtonSolver,
+    SolveResult,
+    apply_update,
+    iteration_verdict,
+)
 from flycast_ros.core.time_scheme import TimeDerivatives
 
 _N = N_UNKNOWNS
@@ -198,6 +204,46 @@ def _newton_update(simpson, y, rates, sections, tip_velocity, fly, F, J, h, R, A
     return dy
 
 
+_CONVERGED, _SINGULAR, _NON_FINITE, _BUDGET = 0, 1, 2, 3
+_REASONS = {_SINGULAR: "singular", _NON_FINITE: "non-finite", _BUDGET: "budget"}
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _newton_solve(simpson, y, rates, sections, tip_velocity, fly, F, J, h, R, A, B, W, piv,
+                  final, final_piv, top, z, dy, y_new, floors, tol, max_theta_step,
+                  max_iterations, reuse_factors, factors_valid):  # fmt: skip  # pragma: no cover
+    """:func:`~flycast_ros.core.solvers.common.newton_iterate` compiled on this solver's
+    kernels: one call per step instead of two or three per iteration (their dispatch was
+    about a third of a step's time). y [nn, 6], the first guess, is overwritten by the last
+    iterate, y_new [nn, 6] is scratch, the rest as :func:`_newton_update`. Returns (status:
+    _CONVERGED, _SINGULAR, _NON_FINITE or _BUDGET; iterations; the last relative change;
+    factorisations)."""
+    current = factors_valid
+    change, last_change, factorizations = np.inf, np.inf, 0
+    for iteration in range(1, max_iterations + 1):
+        fresh = not current  # the Jacobian of this iterate
+        if fresh:
+            factorizations += 1
+            if _evaluate_and_factorise(simpson, y, rates, sections, tip_velocity, fly, F, J, h,
+                                       R, A, B, W, piv, final, final_piv) != 0:  # fmt: skip
+                return _SINGULAR, iteration, np.inf, factorizations
+            current = reuse_factors
+        update = _newton_update(simpson, y, rates, sections, tip_velocity, fly, F, J, h, R, A,
+                                B, W, piv, final, final_piv, top, z, dy, not fresh)  # fmt: skip
+        turn, new_change = apply_update(y, update, max_theta_step, floors, y_new)
+        if not np.isfinite(new_change):
+            return _NON_FINITE, iteration, np.inf, factorizations
+        last_change, change = change, new_change
+        y[:] = y_new
+        converged, refactorise = iteration_verdict(change, last_change, fresh, turn, tol,
+                                                   max_theta_step)  # fmt: skip
+        if converged:
+            return _CONVERGED, iteration, change, factorizations
+        if refactorise:
+            current = False  # a new Jacobian at the next iterate
+    return _BUDGET, max_iterations, change, factorizations
+
+
 class _Workspace:
     """Buffers of one point count: F, J at every point, the intervals' residual and blocks,
     the factors, scratch and the update."""
@@ -218,6 +264,7 @@ class _Workspace:
         self.top = np.empty((nn - 1, _N))
         self.z = np.empty((nn, _N))
         self.dy = np.empty((n_points, _N))
+        self.y_new = np.empty((n_points, _N))
         self.factors_of: LineModel | None = None  # the model whose Jacobian W holds
 
 
@@ -244,29 +291,27 @@ class BlockSolver(ReusingNewtonSolver):
         """Buffers of the discretisation, :func:`_factorise` and :func:`_solve`."""
         return _WORKSPACES[self.discretisation.name]
 
-    def linear_algebra(self, ws: _Workspace, model: LineModel, td: TimeDerivatives,
-                       tip_velocity: np.ndarray):  # fmt: skip
-        """Factorise with :func:`_evaluate_and_factorise`, update with :func:`_newton_update`:
-        one compiled call each, the step's arguments gathered once."""
-        simpson = self.discretisation.name == HermiteSimpson.name
-        problem = (
-            (td.c, td.omega_const, td.alpha_const, td.accel_const),
-            model.section_arrays,
-            np.asarray(tip_velocity, dtype=float),
-            model.fly_parameters,
-        )
-        buffers = (ws.F, ws.J, self.discretisation.interval(model), ws.R, ws.A, ws.B, ws.W,
-                   ws.piv, ws.final, ws.final_piv)  # fmt: skip
-
-        def factorise(y: np.ndarray) -> bool:
-            ws.factors_of = None
-            if _evaluate_and_factorise(simpson, y, *problem, *buffers) != 0:
-                return False
+    def iterate(
+        self,
+        ws: _Workspace,
+        model: LineModel,
+        td: TimeDerivatives,
+        tip_velocity: np.ndarray,
+        y: np.ndarray,
+        factors_valid: bool,
+    ) -> SolveResult:
+        """:func:`_newton_solve` on ``y``: the whole Newton loop in one compiled call."""
+        ws.factors_of = None  # until the loop has left factors of this model
+        status, iterations, change, factorizations = _newton_solve(
+            self.discretisation.name == HermiteSimpson.name, y,
+            (td.c, td.omega_const, td.alpha_const, td.accel_const), model.section_arrays,
+            tip_velocity, model.fly_parameters, ws.F, ws.J, self.discretisation.interval(model),
+            ws.R, ws.A, ws.B, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z, ws.dy,
+            ws.y_new, self.newton.floor_vector(), self.newton.tolerance, self.max_theta_step,
+            self.newton.max_iterations, self.reuse_factors, factors_valid,
+        )  # fmt: skip
+        if status == _CONVERGED:
             ws.factors_of = model
-            return True
-
-        def update(y: np.ndarray, fresh: bool) -> np.ndarray:
-            # after factorise() (fresh) R holds the residual at this iterate already
-            return _newton_update(simpson, y, *problem, *buffers, ws.top, ws.z, ws.dy, not fresh)
-
-        return factorise, update
+            return SolveResult(y, True, iterations, change, {}, factorizations)
+        return SolveResult(y, False, iterations, change, {"reason": _REASONS[status]},
+                           factorizations)  # fmt: skip

@@ -69,13 +69,17 @@ class SolveResult:
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def relative_change(y_new: np.ndarray, y_old: np.ndarray, floors: np.ndarray) -> float:
     """Eq. (66) guarded: max over nodes and components of |y - y*| / (|y*| + floor);
-    y_new, y_old [nn, 6], floors [6]; NaN if any term is NaN (compiled: no temporaries)."""
+    y_new, y_old [nn, 6], floors [6]; NaN if any term is NaN (compiled: no temporaries, and
+    a division only where the maximum grows)."""
     worst = 0.0
     for j in range(y_new.shape[0]):
         for p in range(y_new.shape[1]):
-            term = abs(y_new[j, p] - y_old[j, p]) / (abs(y_old[j, p]) + floors[p])
-            if not term <= worst:
-                worst = term
+            scale = abs(y_old[j, p]) + floors[p]
+            difference = abs(y_new[j, p] - y_old[j, p])
+            if not difference <= worst * scale:
+                if not difference == difference or not scale == scale:
+                    return np.nan
+                worst = difference / scale
     return worst
 
 
@@ -112,7 +116,8 @@ def apply_update(y, dy, max_theta_step, floors, y_new):  # pragma: no cover - co
     return turn, relative_change(y_new, y, floors)
 
 
-def _chord_too_slow(change: float, rate: float, target: float) -> bool:
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _chord_too_slow(change, rate, target):  # pragma: no cover - compiled
     """Whether to factorise again rather than go on with the old factors: the contraction
     ``rate`` is at least :data:`CHORD_RATE`, or more than :data:`CHORD_MAX_AHEAD` further
     iterations at this rate would be needed to bring the estimated error below ``target``.
@@ -121,6 +126,20 @@ def _chord_too_slow(change: float, rate: float, target: float) -> bool:
         return rate >= CHORD_RATE  # False while the rate is unknown (nan)
     error = change * rate / (1.0 - rate)
     return rate > 0.0 and error > target and np.log(target / error) / np.log(rate) > CHORD_MAX_AHEAD
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def iteration_verdict(change, last_change, fresh, turn, tol, max_theta_step):  # pragma: no cover
+    """The stopping rule of :func:`newton_iterate` after one iteration whose relative change
+    (66) was ``change`` (the one before: ``last_change``, inf if none; ``fresh``: on the
+    Jacobian of its own iterate; ``turn``: its largest turn, rad): (converged, factorise
+    again at the next iterate). Every Newton loop of the solvers decides by this one rule."""
+    rate = change / last_change if np.isfinite(last_change) else np.nan  # nan: unknown
+    target = CHORD_ERROR * tol
+    if change < tol and turn <= max_theta_step:
+        if fresh or (rate < CHORD_RATE and change * rate / (1.0 - rate) < target):
+            return True, False
+    return False, (not fresh) and _chord_too_slow(change, rate, target)
 
 
 def newton_iterate(
@@ -168,11 +187,11 @@ def newton_iterate(
                                factorizations)  # fmt: skip
         last_change, change = change, new_change
         y = y_new
-        rate = change / last_change if np.isfinite(last_change) else np.nan  # nan: unknown
-        if change < tol and turn <= max_theta_step:
-            if fresh or (rate < CHORD_RATE and change * rate / (1.0 - rate) < CHORD_ERROR * tol):
-                return SolveResult(y, True, iteration, change, {}, factorizations)
-        if not fresh and _chord_too_slow(change, rate, CHORD_ERROR * tol):
+        converged, refactorise = iteration_verdict(change, last_change, fresh, turn, tol,
+                                                   max_theta_step)  # fmt: skip
+        if converged:
+            return SolveResult(y, True, iteration, change, {}, factorizations)
+        if refactorise:
             current = False  # a new Jacobian at the next iterate
     return SolveResult(y, False, settings.max_iterations, change, {"reason": "budget"},
                        factorizations)  # fmt: skip
@@ -195,7 +214,8 @@ def cached_workspace(kind: Callable[[int], Any], nn: int) -> Any:
 @dataclass(frozen=True)
 class ReusingNewtonSolver(ABC):
     """A Newton solver on the whole line that keeps its factorisation for later iterations
-    and steps (:func:`newton_iterate`); subclasses give the linear algebra.
+    and steps (the rule of :func:`newton_iterate`); subclasses give the linear algebra and
+    the loop.
 
     ``max_theta_step`` (rad) scales down any Newton update that turns a node by more, which
     keeps the first iterations of a violent step from jumping to a far branch;
@@ -221,11 +241,8 @@ class ReusingNewtonSolver(ABC):
         self.discretisation.check(model)
         y = np.array(y_guess, dtype=float)
         ws = cached_workspace(self.workspace_type(), y.shape[0])
-        factorise, update = self.linear_algebra(ws, model, td, tip_velocity)
         reuse = self.reuse_factors and ws.factors_of is model
-        result = newton_iterate(
-            y, factorise, update, self.newton, self.max_theta_step, self.reuse_factors, reuse
-        )
+        result = self.iterate(ws, model, td, np.asarray(tip_velocity, dtype=float), y, reuse)
         if not result.converged:
             ws.factors_of = None  # whatever the factors hold, do not start from them
         return result
@@ -236,6 +253,8 @@ class ReusingNewtonSolver(ABC):
         whose Jacobian the kept factors are of (None: none)."""
 
     @abstractmethod
-    def linear_algebra(self, ws: Any, model: LineModel, td: TimeDerivatives,
-                       tip_velocity: np.ndarray) -> tuple[Callable, Callable]:  # fmt: skip
-        """``factorise`` and ``update`` of :func:`newton_iterate` for this step, on ``ws``."""
+    def iterate(self, ws: Any, model: LineModel, td: TimeDerivatives, tip_velocity: np.ndarray,
+                y: np.ndarray, factors_valid: bool) -> SolveResult:  # fmt: skip
+        """Newton's method from ``y`` [nn, 6] on the buffers ``ws`` by the rule of
+        :func:`newton_iterate` (``factors_valid``: the factors in ``ws`` are this model's and
+        may be used first); it sets ``ws.factors_of`` to the model when it factorises."""
