@@ -20,6 +20,12 @@ def generalized_alpha(rho: float) -> dict:
     return {"solver.time_scheme": "generalized_alpha", "solver.rho_infinity": rho}
 
 
+CANDIDATE = {"solver.ds": 0.02, "solver.discretisation": "hermite_simpson",
+             **generalized_alpha(0.5), "schedule.type": "fixed",
+             "schedule.dt": 4e-4}  # fmt: skip
+"""Target 1's cheapest setting within 2 cm and 5 % (benchmarks/results/accuracy_cost.md)."""
+
+
 def machine() -> str:
     """One line naming the machine and the thread setting."""
     cpu = platform.processor() or platform.machine()

@@ -35,9 +35,7 @@ from flycast_ros.core.cast import run_cast
 from flycast_ros.core.rod_tip import RodTipMotion
 from flycast_ros.core.schedule import StepOutcome
 
-CANDIDATE = {"solver.ds": 0.02, "solver.discretisation": "hermite_simpson",
-             **_common.generalized_alpha(0.5), "schedule.type": "fixed",
-             "schedule.dt": 4e-4}  # fmt: skip
+CANDIDATE = _common.CANDIDATE
 STOP, LOOP = 0.5, 0.65  # s: the starts of the stop and of the loop's travel
 PHASES = (  # (label, [(start time s, step s), ...])
     ("0.4 ms throughout (the candidate)", [(0.0, 4e-4)]),

@@ -1,0 +1,40 @@
+"""numba's on-disk cache is keyed by the core's sources, so an edit of a callee's file is
+never run from a stale cache of its caller (numba itself keys a function on its own file)."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import flycast_ros.core
+from flycast_ros.core import source_keyed_cache_dir
+
+CORE = Path(flycast_ros.core.__file__).resolve().parent
+
+
+def test_any_edit_of_a_core_source_moves_the_cache(tmp_path):
+    root = tmp_path / "core"
+    shutil.copytree(CORE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    first = source_keyed_cache_dir(root)
+    assert first.parent == root / "__pycache__" and first == source_keyed_cache_dir(root)
+    callee = root / "solvers" / "common.py"
+    callee.write_text(callee.read_text().replace("CHORD_RATE = 0.5", "CHORD_RATE = 0.6"))
+    edited = source_keyed_cache_dir(root)
+    assert edited != first
+    (root / "solvers" / "renamed.py").write_text("")  # a new file counts too
+    assert source_keyed_cache_dir(root) not in (first, edited)
+
+
+def _cache_dir_in_a_fresh_interpreter(env: dict) -> str:
+    code = "import flycast_ros.core, numba; print(numba.config.CACHE_DIR)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=60, check=True)  # fmt: skip
+    return out.stdout.strip()
+
+
+def test_the_core_sets_the_keyed_cache_unless_the_user_chose_one(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    assert _cache_dir_in_a_fresh_interpreter(env) == str(source_keyed_cache_dir(CORE))
+    chosen = str(tmp_path / "mine")
+    assert _cache_dir_in_a_fresh_interpreter(env | {"NUMBA_CACHE_DIR": chosen}) == chosen
