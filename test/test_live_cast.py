@@ -217,6 +217,28 @@ def test_solver_failure_resets_and_reports_error() -> None:
     assert live.sim.time == 0.0 and "solver failure" in recorder.resets
 
 
+def test_after_a_solver_failure_the_rod_tip_starts_from_rest() -> None:
+    """A failure in mid-cast lays the line out at rest; the rod tip then blends from rest to
+    the input's 20 m/s over SKIP_BLEND instead of jumping to it in the first step."""
+    live = make_live()
+    feed(live, T0, T0 + 0.1, lambda t: (20.0, 0.0, 0.0))
+    take_step = live.sim.step
+    failed = []
+
+    def fail_once(rod_tip, t_max=None):
+        if not failed:
+            failed.append(True)
+            raise FloatingPointError("injected")
+        return take_step(rod_tip, t_max)
+
+    live.sim.step = fail_once
+    feed(live, T0 + 0.105, T0 + 0.11, lambda t: (20.0, 0.0, 0.0))
+    assert live.counts["solver_failures"] == 1
+    tip = live.rod_tip
+    speeds = [tip.velocity(t)[0] for t in (0.0, 0.5 * SKIP_BLEND, SKIP_BLEND, 2 * SKIP_BLEND)]
+    np.testing.assert_allclose(speeds, [0.0, 10.0, 20.0, 20.0], atol=1e-9)
+
+
 def test_recorder_gets_frames_per_tick_and_resets() -> None:
     recorder = FakeRecorder()
     live = make_live(recorder)

@@ -54,9 +54,10 @@ happens; the lag therefore stays bounded by ``max_lag`` plus one tick rather tha
 Faults
 ------
 A step the solver cannot do even when retried smaller (SolverFailure), any other error of
-the core, or a non-finite state: the line is reset (laid out again at the newest input
-time), nothing non-finite is published, the event is logged and the ``simulation`` status
-is ERROR for :data:`ERROR_HOLD` s.
+the core, or a non-finite state: the line is reset (laid out again at rest at the newest
+input time, the rod tip's velocity blending from rest to the input's over :data:`SKIP_BLEND`
+s), nothing non-finite is published, the event is logged and the ``simulation`` status is
+ERROR for :data:`ERROR_HOLD` s.
 
 Recording
 ---------
@@ -194,6 +195,14 @@ class SimRodTip:
     def clear_blend(self) -> None:
         """Forget a skip blend (the line was reset)."""
         self._blend = None
+
+    def start_from_rest(self) -> None:
+        """The line was laid out again at rest, at simulation time 0, while the input may be
+        moving: the velocity blends from rest to the input's over SKIP_BLEND s. Without it
+        a failure in mid-cast jerks the line from rest to the rod tip's speed in one step,
+        the next failure (``benchmarks/live_replay.py``: 140 N and a second failure within
+        2 ms of a reset at 25 m/s)."""
+        self._blend = (0.0, np.zeros(2))
 
     def velocity(self, t: float) -> np.ndarray:
         """[vx, vz] m/s at simulation time ``t``."""
@@ -478,7 +487,7 @@ class LiveCast:
         self._line_laid_out("solver failure")
         # continue from the newest input with the line laid out again
         self.rod_tip.offset = self.buffer.newest_stamp if keep else 0.0
-        self.rod_tip.clear_blend()
+        self.rod_tip.start_from_rest()
         self.buffer.discard_before(self.rod_tip.offset)
 
     # ---------------------------------------------------------------- reporting

@@ -1,0 +1,142 @@
+"""The soak's casts replayed into the live core (LiveCast) on a fake clock: the overload
+policy and the solver's faults, deterministic and without DDS.
+
+    .venv/bin/python benchmarks/live_replay.py --cost 0.0006 [--set NAME:=VALUE ...]
+        [--seconds 300] [--seed 6] [--out live_replay.md]
+
+The input is the soak's plan (``soak.make_plan``: randomised forward casts at 500 Hz with
+NaN samples, reordered samples and gaps), offered to LiveCast tick by tick at the node's
+publish rate. Time is a fake clock: it follows the ticks, and every solver attempt (a step
+or a retry of one) advances it by ``--cost`` s, so a run stands for a machine on which a
+step costs that much, and the same run gives the same skips and faults on any machine
+(``--cost 0``: infinitely fast). Parameters are the node's (``msg_configs/node.yaml`` and
+``--set`` as node_e2e takes them). Prints what happened (skips, skipped time, solver
+failures, resets, peak rod-tip force) and the steps with the largest rod-tip force, and
+writes the table to benchmarks/results/ (``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import types
+from pathlib import Path
+
+import _common
+import node_e2e
+import numpy as np
+import soak
+
+from flycast_ros.config.scenario import build_simulator
+from flycast_ros.live import cast as live_cast
+from flycast_ros.live.cast import LiveCast, warmed_up
+from flycast_ros.ros.params import load_node_scenario, validate_settings
+
+
+class FakeClock:
+    """perf_counter for LiveCast: the tick's time, plus ``cost`` s per solver attempt."""
+
+    def __init__(self, cost: float) -> None:
+        self.cost, self.now = cost, 0.0
+
+    def perf_counter(self) -> float:
+        return self.now
+
+
+class QuietLog:
+    """LiveCast's logger: keeps the errors (solver failures), drops the rest."""
+
+    def __init__(self) -> None:
+        self.errors: list[str] = []
+
+    def info(self, message: str) -> None:
+        pass
+
+    def warning(self, message: str) -> None:
+        pass
+
+    def error(self, message: str) -> None:
+        self.errors.append(message)
+
+
+def replay(params: dict, seconds: float, seed: int, cost: float) -> dict:
+    """Run the plan through LiveCast; returns counts, the failures' messages and every
+    accepted step's (simulation time s, dt s, retries, rod-tip force N)."""
+    settings = validate_settings(params)
+    clock = FakeClock(cost)
+    live_cast.time = types.SimpleNamespace(perf_counter=clock.perf_counter,
+                                           monotonic=clock.perf_counter)  # fmt: skip
+    sim = warmed_up(build_simulator(load_node_scenario(settings)))
+    steps: list[tuple[float, float, int, float]] = []
+    take_step = sim.step
+
+    def costed_step(rod_tip, t_max=None):
+        try:
+            report = take_step(rod_tip, t_max)
+        except Exception:
+            clock.now += cost * (sim.max_retries + 1)
+            raise
+        clock.now += cost * (1 + report.retries)
+        steps.append((sim.time, report.dt, report.retries, float(np.hypot(*sim.y[0, 4:6]))))
+        return report
+
+    sim.step = costed_step
+    log = QuietLog()
+    live = LiveCast(sim, settings, logger=log)
+    plan = soak.make_plan(seconds, seed)
+    rate, budget = settings.publish_rate, settings.step_budget
+    k, n, tick = 0, plan["stamp"].size, 0
+    try:
+        while tick / rate <= seconds + 0.5:
+            now = tick / rate
+            clock.now = max(clock.now, now)
+            while k < n and plan["send_time"][k] <= now:
+                live.offer_twist(plan["stamp"][k], "world", (plan["vx"][k], 0.0, plan["vz"][k]),
+                                 soak.T0 + now)  # fmt: skip
+                k += 1
+            live.tick(soak.T0 + now, clock.now + budget / rate)
+            tick += 1
+    finally:
+        live_cast.time = time
+    return {"counts": dict(live.counts), "skipped": live.skipped_total, "errors": log.errors,
+            "peak_force": live.peak_tip_force, "steps": np.array(steps)}  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cost", type=float, required=True, help="s of fake time per attempt")
+    parser.add_argument("--seconds", type=float, default=300.0)
+    parser.add_argument("--seed", type=int, default=6)
+    parser.add_argument("--params", type=Path, default=soak.DEFAULT_PARAMS)
+    parser.add_argument("--set", dest="sets", action="append", default=[])
+    parser.add_argument("--out", default="live_replay.md")
+    args = parser.parse_args()
+    params = node_e2e.node_parameters(args.params, args.sets)
+    result = replay(params, args.seconds, args.seed, args.cost)
+    steps, counts = result["steps"], result["counts"]
+    top = steps[np.argsort(steps[:, 3])[::-1][:8]] if steps.size else steps
+    rows = ["| quantity | value |", "|---|---|",
+            f"| fake cost per solver attempt | {args.cost * 1e3:.3f} ms |",
+            f"| steps accepted / retries | {counts['steps']} / {int(steps[:, 2].sum())} |",
+            f"| skips / skipped input | {counts['skips']} / {result['skipped']:.2f} s |",
+            f"| solver failures / resets | {counts['solver_failures']} / {counts['resets']} |",
+            f"| peak rod-tip force (published states) | {result['peak_force']:.1f} N |",
+            f"| largest rod-tip force of any step | {steps[:, 3].max():.1f} N |"]  # fmt: skip
+    worst = ["| simulation time (s) | dt (s) | retries | rod-tip force (N) |", "|---|---|---|---|"]
+    worst += [f"| {t:.5f} | {dt:.2e} | {int(r)} | {f:.1f} |" for t, dt, r, f in top]
+    text = (
+        f"{_common.machine()}.\n\nThe soak's plan (seed {args.seed}, {args.seconds:.0f} s of "
+        f"input) into LiveCast on a fake clock; node parameters: {args.params.name} with "
+        f"{args.sets or 'no --set'}.\n\n" + "\n".join(rows) + "\n\nThe steps with the largest "
+        "rod-tip force:\n\n"
+        + "\n".join(worst)
+        + "\n\nSolver failures:\n\n"
+        + ("\n".join(f"- {e}" for e in result["errors"]) or "- none")
+        + "\n"
+    )
+    print(text)
+    _common.write(args.out, "Live replay on a fake clock", text)
+
+
+if __name__ == "__main__":
+    main()
