@@ -8,11 +8,13 @@ The input is the soak's plan (``soak.make_plan``: randomised forward casts at 50
 NaN samples, reordered samples and gaps), offered to LiveCast tick by tick at the node's
 publish rate. Time is a fake clock: it follows the ticks, and every solver attempt (a step
 or a retry of one) advances it by ``--cost`` s, so a run stands for a machine on which a
-step costs that much, and the same run gives the same skips and faults on any machine
-(``--cost 0``: infinitely fast). Parameters are the node's (``msg_configs/node.yaml`` and
-``--set`` as node_e2e takes them). Prints what happened (skips, skipped time, solver
-failures, resets, peak rod-tip force) and the steps with the largest rod-tip force, and
-writes the table to benchmarks/results/ (``--out``).
+step costs that much (``--cost 0``: infinitely fast), and a run gives the same skips and
+faults every time on this machine (numba's and numpy's arithmetic may differ in the last
+bit on another CPU, and a violent cast amplifies that). A tick that overruns
+still hands LiveCast the on-time clock value: input is taken tick by tick. Parameters are
+the node's (``msg_configs/node.yaml`` and ``--set`` as node_e2e takes them). Prints what
+happened (skips, skipped time, solver failures, resets, peak rod-tip force) and the steps
+with the largest rod-tip force, and writes the table to benchmarks/results/ (``--out``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 import soak
 
 from flycast_ros.config.scenario import build_simulator
+from flycast_ros.core.simulation import SolverFailure
 from flycast_ros.live import cast as live_cast
 from flycast_ros.live.cast import LiveCast, warmed_up
 from flycast_ros.ros.params import load_node_scenario, validate_settings
@@ -61,11 +64,10 @@ class QuietLog:
 
 def replay(params: dict, seconds: float, seed: int, cost: float) -> dict:
     """Run the plan through LiveCast; returns counts, the failures' messages and every
-    accepted step's (simulation time s, dt s, retries, rod-tip force N)."""
+    accepted step's (plan time s, dt s, retries, rod-tip force N); plan time is the input
+    time less the plan's first stamp (simulation time restarts at a reset)."""
     settings = validate_settings(params)
     clock = FakeClock(cost)
-    live_cast.time = types.SimpleNamespace(perf_counter=clock.perf_counter,
-                                           monotonic=clock.perf_counter)  # fmt: skip
     sim = warmed_up(build_simulator(load_node_scenario(settings)))
     steps: list[tuple[float, float, int, float]] = []
     take_step = sim.step
@@ -73,11 +75,12 @@ def replay(params: dict, seconds: float, seed: int, cost: float) -> dict:
     def costed_step(rod_tip, t_max=None):
         try:
             report = take_step(rod_tip, t_max)
-        except Exception:
-            clock.now += cost * (sim.max_retries + 1)
+        except SolverFailure:
+            clock.now += cost * (sim.max_retries + 1)  # every attempt failed
             raise
         clock.now += cost * (1 + report.retries)
-        steps.append((sim.time, report.dt, report.retries, float(np.hypot(*sim.y[0, 4:6]))))
+        plan_time = sim.time + rod_tip.offset - soak.T0
+        steps.append((plan_time, report.dt, report.retries, float(np.hypot(*sim.y[0, 4:6]))))
         return report
 
     sim.step = costed_step
@@ -86,6 +89,8 @@ def replay(params: dict, seconds: float, seed: int, cost: float) -> dict:
     plan = soak.make_plan(seconds, seed)
     rate, budget = settings.publish_rate, settings.step_budget
     k, n, tick = 0, plan["stamp"].size, 0
+    live_cast.time = types.SimpleNamespace(perf_counter=clock.perf_counter,
+                                           monotonic=clock.perf_counter)  # fmt: skip
     try:
         while tick / rate <= seconds + 0.5:
             now = tick / rate
@@ -117,12 +122,12 @@ def main() -> None:
     top = steps[np.argsort(steps[:, 3])[::-1][:8]] if steps.size else steps
     rows = ["| quantity | value |", "|---|---|",
             f"| fake cost per solver attempt | {args.cost * 1e3:.3f} ms |",
-            f"| steps accepted / retries | {counts['steps']} / {int(steps[:, 2].sum())} |",
+            f"| steps accepted / their retries | {counts['steps']} / {int(steps[:, 2].sum())} |",
             f"| skips / skipped input | {counts['skips']} / {result['skipped']:.2f} s |",
             f"| solver failures / resets | {counts['solver_failures']} / {counts['resets']} |",
             f"| peak rod-tip force (published states) | {result['peak_force']:.1f} N |",
             f"| largest rod-tip force of any step | {steps[:, 3].max():.1f} N |"]  # fmt: skip
-    worst = ["| simulation time (s) | dt (s) | retries | rod-tip force (N) |", "|---|---|---|---|"]
+    worst = ["| plan time (s) | dt (s) | retries | rod-tip force (N) |", "|---|---|---|---|"]
     worst += [f"| {t:.5f} | {dt:.2e} | {int(r)} | {f:.1f} |" for t, dt, r, f in top]
     text = (
         f"{_common.machine()}.\n\nThe soak's plan (seed {args.seed}, {args.seconds:.0f} s of "

@@ -7,11 +7,11 @@ A speed-up smaller than this machine's drift (its speed changes by up to 2.5x wi
 hour) shows only in runs interleaved like these. The earlier revision is checked out in a
 temporary git worktree; each run is a fresh interpreter that casts once for 10 ms (the
 kernels loaded from numba's cache) and then times the whole cast (run_cast: the stepping
-only). Before the timed runs each tree casts once untimed, so that every timed run loads
-its kernels from the cache: code just compiled in the same process can run at another
-speed than the same code loaded from the cache (README, Performance). Settings: target 1's
-candidate (``_common.CANDIDATE``) unless overridden. Prints the table and writes it to
-benchmarks/results/side_by_side.md.
+only); the pairs alternate which tree runs first. Before the timed runs each tree casts once
+untimed, so that every timed run loads its kernels from the cache: code just compiled in the
+same process can run at another speed than the same code loaded from the cache (README,
+Performance). Settings: target 1's candidate (``_common.CANDIDATE``) unless overridden.
+Prints the table and writes it to benchmarks/results/side_by_side.md.
 """
 
 from __future__ import annotations
@@ -81,8 +81,8 @@ def main() -> None:
             for root in trees.values():
                 cast_in(root, settings)  # untimed: compiles into the cache if need be
             runs: dict[str, list[dict]] = {name: [] for name in trees}
-            for i in range(args.runs):
-                for name, root in trees.items():
+            for i in range(args.runs):  # ABBA: drift within a pair favours neither
+                for name, root in list(trees.items())[:: 1 if i % 2 == 0 else -1]:
                     runs[name].append(cast_in(root, settings))
                     print(f"  run {i + 1} {name}: {runs[name][-1]['wall']:.3f} s", flush=True)
         finally:
@@ -103,8 +103,8 @@ def main() -> None:
     ratio_best = min(r["wall"] for r in base_runs) / min(r["wall"] for r in new_runs)
     same = all(a["iterations"] == b["iterations"] for a, b in zip(base_runs, new_runs, strict=True))
     text = (
-        f"{_common.machine()}.\n\nBenchmark cast ({_common.BENCHMARK.name}, 1.13 s) with "
-        f"{settings}; {args.runs} runs of each, alternating.\n\n" + "\n".join(rows) + "\n\n"
+        f"{_common.machine()}.\n\nBenchmark cast ({_common.BENCHMARK.name}) with "
+        f"{settings}; {args.runs} runs of each, alternating (ABBA).\n\n" + "\n".join(rows) + "\n\n"
         f"Speed-up of this checkout over {rev}: {ratio_median:.2f}x by the medians, "
         f"{ratio_best:.2f}x by the best runs. Newton iterations "
         f"{'the same' if same else 'differ'} in both.\n"

@@ -33,8 +33,24 @@ def _cache_dir_in_a_fresh_interpreter(env: dict) -> str:
     return out.stdout.strip()
 
 
+def test_dot_files_and_dangling_links_are_left_out(tmp_path):
+    """An editor's lock file (a dangling symlink named .#model.py) neither breaks the import
+    nor moves the cache."""
+    root = tmp_path / "core"
+    shutil.copytree(CORE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    before = source_keyed_cache_dir(root)
+    (root / ".#model.py").symlink_to(root / "no-such-file")
+    assert source_keyed_cache_dir(root) == before
+
+
 def test_the_core_sets_the_keyed_cache_unless_the_user_chose_one(tmp_path):
+    """The kernels themselves cache there: the folder is set before any of them is made."""
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     assert _cache_dir_in_a_fresh_interpreter(env) == str(source_keyed_cache_dir(CORE))
+    from flycast_ros.core.solvers import block
+
+    if not os.environ.get("NUMBA_CACHE_DIR"):
+        keyed = source_keyed_cache_dir(CORE)
+        assert Path(block._newton_solve._cache._cache_path).is_relative_to(keyed)
     chosen = str(tmp_path / "mine")
     assert _cache_dir_in_a_fresh_interpreter(env | {"NUMBA_CACHE_DIR": chosen}) == chosen

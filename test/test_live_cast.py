@@ -239,6 +239,20 @@ def test_after_a_solver_failure_the_rod_tip_starts_from_rest() -> None:
     np.testing.assert_allclose(speeds, [0.0, 10.0, 20.0, 20.0], atol=1e-9)
 
 
+def test_a_rod_tip_held_when_the_line_is_reset_stays_at_rest() -> None:
+    """While input is missing the rod tip is held still; a reset then must not replay the
+    hold's ramp down from the input's last speed."""
+    tip = SimRodTip(RodTipInput())
+    for k in range(11):
+        tip.buffer.add(T0 + 0.01 * k, 20.0, 0.0)
+    tip.offset = T0
+    tip.holding = True
+    tip.offset = tip.buffer.newest_stamp  # as LiveCast does after a failure
+    tip.start_from_rest()
+    for t in np.linspace(0.0, 3 * HOLD_RAMP, 13):
+        np.testing.assert_allclose(tip.velocity(float(t)), [0.0, 0.0], atol=1e-12)
+
+
 def test_recorder_gets_frames_per_tick_and_resets() -> None:
     recorder = FakeRecorder()
     live = make_live(recorder)

@@ -17,7 +17,12 @@ from flycast_ros.core.simulation import _velocity_and_differences
 from flycast_ros.core.solvers import block
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
-from flycast_ros.core.solvers.common import NewtonSettings, interval_residual, relative_change
+from flycast_ros.core.solvers.common import (
+    NewtonSettings,
+    interval_residual,
+    iteration_verdict,
+    relative_change,
+)
 from flycast_ros.core.time_scheme import BDF2, History
 
 
@@ -239,3 +244,14 @@ def test_relative_change_is_the_guarded_maximum_and_keeps_a_nan_anywhere():
         assert np.isnan(relative_change(bad, old, floors))
         bad[j, 3] = np.inf
         assert relative_change(bad, old, floors) == np.inf
+        stale = old.copy()
+        stale[j, 3] = np.inf  # inf / inf: NaN, not a term to skip
+        assert np.isnan(relative_change(bad, stale, floors))
+
+
+def test_an_exactly_zero_update_is_converged():
+    """Two chord iterations in a row with no change at all: converged (the rate would be
+    0/0), not an exhausted budget."""
+    assert iteration_verdict(0.0, 0.0, False, 0.0, 1e-4, 0.5) == (True, False)
+    assert iteration_verdict(0.0, 0.0, True, 0.0, 1e-4, 0.5) == (True, False)
+    assert iteration_verdict(0.0, 0.0, False, 0.6, 1e-4, 0.5)[0] is False  # a capped turn

@@ -3,9 +3,12 @@
 The compiled kernels are cached on disk by numba, which keys each function's cache on its
 own source file alone: a kernel that calls one from another file (the block solver's Newton
 loop calls the model's equations and the shared stopping rule) would go on running the old
-callee after an edit of that file. Unless ``NUMBA_CACHE_DIR`` is set, the cache therefore
-lives in a folder named by a hash of all the core's sources (:func:`source_keyed_cache_dir`),
-so any edit of the core compiles afresh (some 20-35 s, once).
+callee after an edit of that file. Unless a cache folder was chosen (``NUMBA_CACHE_DIR`` or
+numba's config), the cache therefore lives in a folder named by a hash of all the core's
+sources (:func:`source_keyed_cache_dir`), so any edit of the core compiles afresh (some
+20-40 s, once). Where the package's folder is not writable, the folder goes under the
+user's cache (``$XDG_CACHE_HOME`` or ``~/.cache``, ``flycast_ros/``). numba's setting is
+process-wide: other packages' cached kernels then share the folder.
 """
 
 from __future__ import annotations
@@ -17,15 +20,34 @@ from pathlib import Path
 import numba
 
 
-def source_keyed_cache_dir(root: Path) -> Path:
-    """The numba cache folder for the sources under ``root``: ``root/__pycache__/numba-<hash>``,
-    the hash over every ``*.py`` file's relative path and contents."""
+def source_keyed_cache_dir(root: Path, base: Path | None = None) -> Path:
+    """The numba cache folder for the sources under ``root``: ``base/numba-<hash>`` (``base``
+    defaults to ``root/__pycache__``), the hash over every regular ``*.py`` file's relative
+    path and contents (editor lock files and other dot-files left out)."""
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
+        if path.name.startswith(".") or not path.is_file():
+            continue
         digest.update(path.relative_to(root).as_posix().encode())
         digest.update(path.read_bytes())
-    return root / "__pycache__" / f"numba-{digest.hexdigest()[:16]}"
+    base = root / "__pycache__" if base is None else base
+    return base / f"numba-{digest.hexdigest()[:16]}"
 
 
-if not os.environ.get("NUMBA_CACHE_DIR"):
-    numba.config.CACHE_DIR = str(source_keyed_cache_dir(Path(__file__).resolve().parent))
+def _choose_cache_dir() -> None:
+    """Set numba's cache folder to the source-keyed one, unless one was chosen."""
+    if os.environ.get("NUMBA_CACHE_DIR") or numba.config.CACHE_DIR:
+        return
+    root = Path(__file__).resolve().parent
+    try:
+        if os.access(root, os.W_OK):
+            folder = source_keyed_cache_dir(root)
+        else:
+            user = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+            folder = source_keyed_cache_dir(root, user / "flycast_ros")
+    except OSError:  # a source vanished mid-walk (a checkout): numba's own locations
+        return
+    numba.config.CACHE_DIR = str(folder)
+
+
+_choose_cache_dir()

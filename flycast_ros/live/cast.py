@@ -192,17 +192,15 @@ class SimRodTip:
         self._blend = (t, self.velocity(t))  # still holding: the held velocity
         self.holding = False
 
-    def clear_blend(self) -> None:
-        """Forget a skip blend (the line was reset)."""
-        self._blend = None
-
     def start_from_rest(self) -> None:
         """The line was laid out again at rest, at simulation time 0, while the input may be
         moving: the velocity blends from rest to the input's over SKIP_BLEND s. Without it
         a failure in mid-cast jerks the line from rest to the rod tip's speed in one step,
         the next failure (``benchmarks/live_replay.py``: 140 N and a second failure within
-        2 ms of a reset at 25 m/s)."""
+        2 ms of a reset at 25 m/s). A hold goes on, its ramp already run out."""
         self._blend = (0.0, np.zeros(2))
+        if self._hold_stamp is not None:
+            self._hold_stamp = self.offset - HOLD_RAMP
 
     def velocity(self, t: float) -> np.ndarray:
         """[vx, vz] m/s at simulation time ``t``."""
@@ -369,7 +367,7 @@ class LiveCast:
         self.poses.reset()
         self.anchored = False
         self.rod_tip.holding = False
-        self.rod_tip.clear_blend()
+        self.rod_tip.start_from_rest()
         self._line_laid_out(why)
         self.log.info(f"line reset ({why})")
 

@@ -70,16 +70,17 @@ class SolveResult:
 def relative_change(y_new: np.ndarray, y_old: np.ndarray, floors: np.ndarray) -> float:
     """Eq. (66) guarded: max over nodes and components of |y - y*| / (|y*| + floor);
     y_new, y_old [nn, 6], floors [6]; NaN if any term is NaN (compiled: no temporaries, and
-    a division only where the maximum grows)."""
+    a division only where the maximum may grow, which can leave it 1 ulp low on near-ties)."""
     worst = 0.0
     for j in range(y_new.shape[0]):
         for p in range(y_new.shape[1]):
             scale = abs(y_old[j, p]) + floors[p]
             difference = abs(y_new[j, p] - y_old[j, p])
             if not difference <= worst * scale:
-                if not difference == difference or not scale == scale:
+                term = difference / scale
+                if not term == term:
                     return np.nan
-                worst = difference / scale
+                worst = max(worst, term)
     return worst
 
 
@@ -134,6 +135,8 @@ def iteration_verdict(change, last_change, fresh, turn, tol, max_theta_step):  #
     (66) was ``change`` (the one before: ``last_change``, inf if none; ``fresh``: on the
     Jacobian of its own iterate; ``turn``: its largest turn, rad): (converged, factorise
     again at the next iterate). Every Newton loop of the solvers decides by this one rule."""
+    if change == 0.0 and turn <= max_theta_step:
+        return True, False  # the update was exactly zero: y solves the discrete problem
     rate = change / last_change if np.isfinite(last_change) else np.nan  # nan: unknown
     target = CHORD_ERROR * tol
     if change < tol and turn <= max_theta_step:
