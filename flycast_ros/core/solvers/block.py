@@ -213,11 +213,11 @@ def _newton_solve(simpson, y, rates, sections, tip_velocity, fly, F, J, h, R, A,
                   final, final_piv, top, z, dy, y_new, floors, tol, max_theta_step,
                   max_iterations, reuse_factors, factors_valid):  # fmt: skip  # pragma: no cover
     """:func:`~flycast_ros.core.solvers.common.newton_iterate` compiled on this solver's
-    kernels: one call per step instead of two or three per iteration (their dispatch was
-    about a third of a step's time). y [nn, 6], the first guess, is overwritten by the last
-    iterate, y_new [nn, 6] is scratch, the rest as :func:`_newton_update`. Returns (status:
-    _CONVERGED, _SINGULAR, _NON_FINITE or _BUDGET; iterations; the last relative change;
-    factorisations)."""
+    kernels: one call per step instead of two or three per iteration (with the step's
+    bookkeeping kernels, 1.07-1.15x faster: benchmarks/side_by_side.py). y [nn, 6], the
+    first guess, is overwritten by the last iterate, y_new [nn, 6] is scratch, the rest as
+    :func:`_newton_update`. Returns (status: _CONVERGED, _SINGULAR, _NON_FINITE or _BUDGET;
+    iterations; the last relative change; factorisations)."""
     current = factors_valid
     change, last_change, factorizations = np.inf, np.inf, 0
     for iteration in range(1, max_iterations + 1):

@@ -260,4 +260,5 @@ class ReusingNewtonSolver(ABC):
                 y: np.ndarray, factors_valid: bool) -> SolveResult:  # fmt: skip
         """Newton's method from ``y`` [nn, 6] on the buffers ``ws`` by the rule of
         :func:`newton_iterate` (``factors_valid``: the factors in ``ws`` are this model's and
-        may be used first); it sets ``ws.factors_of`` to the model when it factorises."""
+        may be used first); it leaves ``ws.factors_of`` at the model only when the factors it
+        leaves are this model's."""
