@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numba
+
 import flycast_ros.core
 from flycast_ros.core import source_keyed_cache_dir
 
@@ -54,3 +56,29 @@ def test_the_core_sets_the_keyed_cache_unless_the_user_chose_one(tmp_path):
         assert Path(block._newton_solve._cache._cache_path).is_relative_to(keyed)
     chosen = str(tmp_path / "mine")
     assert _cache_dir_in_a_fresh_interpreter(env | {"NUMBA_CACHE_DIR": chosen}) == chosen
+
+
+def _vectoriser_in_a_fresh_interpreter(env: dict) -> int:
+    code = "import flycast_ros.core, numba; print(numba.config.LOOP_VECTORIZE)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=60, check=True)  # fmt: skip
+    return int(out.stdout.strip())
+
+
+def test_the_core_turns_the_loop_vectoriser_off_unless_the_user_set_it():
+    """The kernels compile without LLVM's loop vectoriser (a cached caller's vectorised copies
+    of its callees ran slower: benchmarks/results/loop_vectorizer.md); a setting in the
+    environment wins."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_LOOP_VECTORIZE"}
+    assert _vectoriser_in_a_fresh_interpreter(env) == 0
+    assert _vectoriser_in_a_fresh_interpreter(env | {"NUMBA_LOOP_VECTORIZE": "1"}) == 1
+
+
+def test_the_vectoriser_setting_moves_the_cache(tmp_path, monkeypatch):
+    """Code compiled with the vectoriser is not loaded without it, nor the other way round."""
+    root = tmp_path / "core"
+    shutil.copytree(CORE, root, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(numba.config, "LOOP_VECTORIZE", 0)
+    off = source_keyed_cache_dir(root)
+    monkeypatch.setattr(numba.config, "LOOP_VECTORIZE", 1)
+    assert source_keyed_cache_dir(root) != off

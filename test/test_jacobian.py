@@ -5,9 +5,17 @@ import numpy as np
 import pytest
 
 from flycast_ros.config.scenario import build_simulator, load_scenario_dict
+from flycast_ros.core.model import JACOBIAN_PATTERN
 from flycast_ros.core.solvers.banded import BandedSolver
 from flycast_ros.core.solvers.block import BlockSolver
-from flycast_ros.core.solvers.collocation import DISCRETISATIONS
+from flycast_ros.core.solvers.collocation import (
+    _PRODUCT_ENTRIES,
+    _PRODUCT_INNER,
+    _PRODUCT_START,
+    _ROW_COLS,
+    _ROW_START,
+    DISCRETISATIONS,
+)
 from flycast_ros.core.solvers.common import NewtonSettings, relative_change
 
 
@@ -51,6 +59,24 @@ def test_end_condition_jacobians_match_central_differences():
             e[k] = 1e-7
             fd = (cond(y[row] + e, *args)[0] - cond(y[row] - e, *args)[0]) / 2e-7
             np.testing.assert_allclose(fd, C[:, k], rtol=1e-6, atol=1e-6)
+
+
+def test_the_sparse_tables_give_every_product_of_the_pattern():
+    """Hermite-Simpson's kernels multiply dF/dy only where its pattern has entries: the row
+    table lists the pattern, and the product table gives J_m J_j exactly (every other entry
+    of the product is zero) for random matrices of the pattern."""
+    rows = {(i, int(k)) for i in range(6) for k in _ROW_COLS[_ROW_START[i] : _ROW_START[i + 1]]}
+    assert rows == set(JACOBIAN_PATTERN)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        jm, jj = np.zeros((6, 6)), np.zeros((6, 6))
+        for i, k in JACOBIAN_PATTERN:
+            jm[i, k], jj[i, k] = rng.standard_normal(2)
+        sparse = np.zeros((6, 6))
+        for e, (i, k) in enumerate(_PRODUCT_ENTRIES):
+            inner = _PRODUCT_INNER[_PRODUCT_START[e] : _PRODUCT_START[e + 1]]
+            sparse[i, k] = sum(jm[i, p] * jj[p, k] for p in inner)
+        np.testing.assert_allclose(sparse, jm @ jj, rtol=1e-14, atol=1e-14)
 
 
 @pytest.mark.parametrize("discretisation", DISCRETISATIONS.values(), ids=DISCRETISATIONS)

@@ -9,6 +9,15 @@ sources (:func:`source_keyed_cache_dir`), so any edit of the core compiles afres
 20-40 s, once). Where the package's folder is not writable, the folder goes under the
 user's cache (``$XDG_CACHE_HOME`` or ``~/.cache``, ``flycast_ros/``). numba's setting is
 process-wide: other packages' cached kernels then share the folder.
+
+LLVM's loop vectoriser is turned off, process-wide too, unless ``NUMBA_LOOP_VECTORIZE`` is
+set (:func:`_turn_off_loop_vectoriser`). A kernel's cached object holds its own copy of
+every kernel it calls, optimised a second time with it, and a process that loads the caller
+before the callee runs that copy. Vectorised on that second pass, the elimination of the
+block solver's factorisation ran at half its speed (about 250 against 120 us on 251 nodes),
+and the benchmark cast from the cache about 10 % slower than freshly compiled; without the
+vectoriser the copies run as fast as the originals, whose loops it did not vectorise anyway
+(benchmarks/results/loop_vectorizer.md).
 """
 
 from __future__ import annotations
@@ -23,8 +32,9 @@ import numba
 def source_keyed_cache_dir(root: Path, base: Path | None = None) -> Path:
     """The numba cache folder for the sources under ``root``: ``base/numba-<hash>`` (``base``
     defaults to ``root/__pycache__``), the hash over every regular ``*.py`` file's relative
-    path and contents (editor lock files and other dot-files left out)."""
-    digest = hashlib.sha256()
+    path and contents (editor lock files and other dot-files left out) and over the setting
+    of LLVM's loop vectoriser, which changes the compiled code."""
+    digest = hashlib.sha256(f"LOOP_VECTORIZE={numba.config.LOOP_VECTORIZE}".encode())
     for path in sorted(root.rglob("*.py")):
         if path.name.startswith(".") or not path.is_file():
             continue
@@ -50,4 +60,12 @@ def _choose_cache_dir() -> None:
     numba.config.CACHE_DIR = str(folder)
 
 
+def _turn_off_loop_vectoriser() -> None:
+    """Compile without LLVM's loop vectoriser (see the module's docstring), unless
+    ``NUMBA_LOOP_VECTORIZE`` says otherwise; numba reads the setting at every compilation."""
+    if "NUMBA_LOOP_VECTORIZE" not in os.environ:
+        numba.config.LOOP_VECTORIZE = 0
+
+
+_turn_off_loop_vectoriser()
 _choose_cache_dir()

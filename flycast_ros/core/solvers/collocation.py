@@ -24,10 +24,41 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from flycast_ros.core.model import LineModel, rhs_nodes
+from flycast_ros.core.model import JACOBIAN_PATTERN, N_UNKNOWNS, LineModel, rhs_nodes
 from flycast_ros.core.time_scheme import TimeDerivatives
 
-_N = 6
+_N = N_UNKNOWNS
+
+
+def _row_entries(pattern: tuple[tuple[int, int], ...]) -> tuple[np.ndarray, np.ndarray]:
+    """dF/dy's pattern by rows: the columns [m] of row i are cols[start[i]:start[i + 1]]."""
+    rows = [sorted(k for r, k in pattern if r == i) for i in range(_N)]
+    start = np.cumsum([0] + [len(r) for r in rows])
+    return start.astype(np.int64), np.array([k for r in rows for k in r], dtype=np.int64)
+
+
+def _product_terms(
+    pattern: tuple[tuple[int, int], ...],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The entries (i, k) [m, 2] of a product of two matrices of dF/dy's pattern that can be
+    non-zero, and for each the inner indices p of its non-zero terms, in increasing order:
+    entry e sums over inner[start[e]:start[e + 1]]."""
+    entries, inner = [], []
+    for i in range(_N):
+        for k in range(_N):
+            terms = [p for p in range(_N) if (i, p) in pattern and (p, k) in pattern]
+            if terms:
+                entries.append((i, k))
+                inner.append(terms)
+    start = np.cumsum([0] + [len(t) for t in inner])
+    return (np.array(entries, dtype=np.int64), start.astype(np.int64),
+            np.array([p for t in inner for p in t], dtype=np.int64))  # fmt: skip
+
+
+# Module constants, frozen into the compiled kernels: the sparsity of dF/dy (17 of 36
+# entries) spares Hermite-Simpson's Jacobian products and midpoint updates the zeros.
+_ROW_START, _ROW_COLS = _row_entries(JACOBIAN_PATTERN)
+_PRODUCT_ENTRIES, _PRODUCT_START, _PRODUCT_INNER = _product_terms(JACOBIAN_PATTERN)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -70,14 +101,18 @@ def simpson_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compile
             continue
         for i in range(_N):
             for k in range(_N):
-                left, right = 0.0, 0.0
-                for p in range(_N):
-                    jm = J[m, i, p]
-                    if jm != 0.0:
-                        left += jm * J[a, p, k]
-                        right += jm * J[b, p, k]
-                A[j, i, k] = -h / 6.0 * J[a, i, k] - h / 3.0 * J[m, i, k] - h * h / 12.0 * left
-                B[j, i, k] = -h / 6.0 * J[b, i, k] - h / 3.0 * J[m, i, k] + h * h / 12.0 * right
+                A[j, i, k] = -h / 6.0 * J[a, i, k] - h / 3.0 * J[m, i, k]
+                B[j, i, k] = -h / 6.0 * J[b, i, k] - h / 3.0 * J[m, i, k]
+        for e in range(_PRODUCT_ENTRIES.shape[0]):  # J_m J_j and J_m J_j+1 where non-zero
+            i, k = _PRODUCT_ENTRIES[e, 0], _PRODUCT_ENTRIES[e, 1]
+            left, right = 0.0, 0.0
+            for q in range(_PRODUCT_START[e], _PRODUCT_START[e + 1]):
+                p = _PRODUCT_INNER[q]
+                left += J[m, i, p] * J[a, p, k]
+                right += J[m, i, p] * J[b, p, k]
+            A[j, i, k] -= h * h / 12.0 * left
+            B[j, i, k] += h * h / 12.0 * right
+        for i in range(_N):
             A[j, i, i] -= 1.0
             B[j, i, i] += 1.0
 
@@ -93,7 +128,8 @@ def simpson_spread(z, J, h, dy):  # pragma: no cover - compiled
         a, b = 2 * j, 2 * j + 2
         for i in range(_N):
             acc = 0.5 * (z[j, i] + z[j + 1, i])
-            for k in range(_N):
+            for q in range(_ROW_START[i], _ROW_START[i + 1]):  # J's non-zeros only
+                k = _ROW_COLS[q]
                 acc += 0.125 * h * (J[a, i, k] * z[j, k] - J[b, i, k] * z[j + 1, k])
             dy[2 * j + 1, i] = acc
 
