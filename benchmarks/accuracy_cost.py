@@ -52,13 +52,14 @@ TENSION_TARGET = 0.05  # of the reference's peak rod-tip tension
 CONVERGED_UNTIL = 0.95  # s: the ladder is within 7 mm (ds), 0.6 mm (dt) of the reference to here
 CACHE = _common.ROOT / "out" / "accuracy_cost"
 
+_REFERENCE_NEWTON = {"solver.tolerance": 1e-4}  # the reference's, tighter than the default
 REFERENCE_LADDER = (  # twice the ds, twice the dt, the reference
     {"solver.ds": 0.0025, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
-     "schedule.dt": 2.5e-5},
+     "schedule.dt": 2.5e-5, **_REFERENCE_NEWTON},
     {"solver.ds": 0.00125, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
-     "schedule.dt": 5e-5},
+     "schedule.dt": 5e-5, **_REFERENCE_NEWTON},
     {"solver.ds": 0.00125, "solver.time_scheme": "bdf2", "schedule.type": "fixed",
-     "schedule.dt": 2.5e-5},
+     "schedule.dt": 2.5e-5, **_REFERENCE_NEWTON},
 )  # fmt: skip
 
 _ADAPTIVE = {"schedule.type": "adaptive"}
@@ -97,7 +98,8 @@ CANDIDATES = (
        for rho in (0.4, 0.5, 0.6, 0.7)]
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.5), **_fixed(dt)} for dt in (4.5e-4, 2e-4)]
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.5), **_fixed(4e-4), "solver.tolerance": tol}
-       for tol in (1e-3, 0.05)]  # a looser Newton tolerance (66) than the default 1e-4
+       for tol in (1e-4, 0.05)]  # Newton tolerances (66) about the default 1e-3: the earlier
+    # default and the paper's
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.6), **_fixed(dt)} for dt in (4.5e-4, 5e-4, 2e-4)]
     + [{"solver.ds": 0.025, **_HS, **_alpha(0.6), **_fixed(4e-4)}]
     + [{"solver.ds": ds, **_HS, **_alpha(0.5), **_fixed(1e-3)} for ds in (0.05, 0.04)]
@@ -111,6 +113,7 @@ CROSS_CHECK = {
     "solver.time_scheme": "bdf2",
     "schedule.type": "fixed",
     "schedule.dt": 2.5e-5,
+    **_REFERENCE_NEWTON,
 }
 """The other discretisation at the reference's dt: independent of the box scheme's ds error."""
 CHATTER_EXTRA = [{"solver.ds": 0.0033, **_BDF2, **_fixed(dt)} for dt in (1e-4, 2e-4)]

@@ -103,7 +103,7 @@ def child(what: str, setting: str, cache: str | None) -> dict:
         env["NUMBA_CACHE_DIR"] = cache or empty
         out = subprocess.run(
             [sys.executable, "-c", _CHILD, str(Path(__file__).parent), what, str(CAST_END)],
-            env=env, capture_output=True, text=True, check=True,
+            cwd=_common.ROOT, env=env, capture_output=True, text=True, check=True,
         )  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
 

@@ -202,7 +202,8 @@ def test_without_suppression_the_fly_conditions_are_lost(t):
     assert res.notes["suppression_points"] == 0
     assert np.all(np.isfinite(res.y))  # no overflow at this time step ...
     assert res.notes["fly_cond"] > 1.0 / EPS  # ... but the fly-end system is singular
-    exact = st["banded"].y
+    tight = NewtonSettings(tolerance=1e-12, max_iterations=30)  # the discrete solution
+    exact = BandedSolver(newton=tight).solve(model, st["td"], st["v"], st["banded"].y).y
     one = NewtonSettings(max_iterations=1)
     lost = ShootingSolver(newton=one, suppression_spacing=math.inf).solve(
         model, st["td"], st["v"], exact

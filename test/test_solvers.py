@@ -3,8 +3,9 @@
 Block elimination and LAPACK's banded LU solve the same linear system with partial pivoting
 in different orders, so they agree to round-off (~1e-12 of the entries' scale). Chord
 iterations stop only when their estimated remaining error is below CHORD_ERROR (1 %) of the
-Newton tolerance, so they change a converged step by at most ~1e-6 relative (tolerance
-1e-4); over a cast of hundreds of steps that stays at the micrometre / micronewton level.
+Newton tolerance, so they change a converged step by at most ~1e-6 relative at the tolerance
+1e-4 that the casts below use (TOLERANCE; the default is 1e-3); over a cast of hundreds of
+steps that stays at the micrometre / micronewton level.
 """
 
 import numpy as np
@@ -85,13 +86,16 @@ def test_box_system_is_the_trapezoidal_rule_between_nodes():
                                   interval_residual(model, y, td)[0])  # fmt: skip
 
 
+TOLERANCE = 1e-4  # Newton's, in the casts below: the bounds were measured at it
+
+
 def _cast(method: str, reuse: bool, duration: float = 0.8, time_scheme: str = "bdf2"):
     """The benchmark's first 0.8 s (through the stop) at ds 0.02 m on the paper's schedule,
     whose steps do not depend on the solution (an adaptive schedule's accept/reject decisions
     can flip on a difference at the tolerance level, and then the steps differ)."""
     sc = load_scenario_dict(
         {"solver": {"ds": 0.02, "method": method, "reuse_factors": reuse, "discretisation": "box",
-                    "time_scheme": time_scheme},
+                    "time_scheme": time_scheme, "tolerance": TOLERANCE},
          "schedule": {"type": "paper"}, "duration": duration}
     )  # fmt: skip
     return run_cast(build_simulator(sc), sc.rod_tip, duration, 0.01)
@@ -147,7 +151,7 @@ def test_factor_reuse_keeps_the_cast_with_generalized_alpha():
     chord = _cast("block", True, time_scheme="generalized_alpha")
     np.testing.assert_array_equal(full.step_t, chord.step_t)
     distance, tension = _largest_differences(full, chord)
-    assert distance < 1e-4 * 5.0 and tension < 1e-4 * np.max(np.abs(full.tension))
+    assert distance < TOLERANCE * 5.0 and tension < TOLERANCE * np.max(np.abs(full.tension))
     assert chord.step_factorizations.sum() < 0.5 * full.step_factorizations.sum()
     assert np.all(full.step_factorizations == full.step_iterations)
 

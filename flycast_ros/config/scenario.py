@@ -83,7 +83,7 @@ DEFAULTS: dict[str, Any] = {
         # (0.6 is closer, 0.4 not within); on the peers' snap 102 Newton attempts fail at
         # 0.5, 3562 at 0.6 (benchmarks/results/accuracy_cost.md, turnover.md)
         "rho_infinity": 0.5,
-        "tolerance": 1e-4,  # relative change (66), see NewtonSettings
+        "tolerance": 1e-3,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
         "max_retries": 6,
         "reuse_factors": True,  # block, banded: chord iterations on earlier factorisations

@@ -17,6 +17,7 @@ those affine maps to the model so that the model knows nothing of the scheme.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Protocol
 
 import numba
@@ -149,8 +150,9 @@ def _alpha_rates(c, k, theta, rate_of_theta, theta_t, theta_tt, velocity,
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _alpha_advance(alpha_f, gamma, dt, z_n, rate_n, z_f):  # pragma: no cover - compiled
-    """z and its rate at level n + 1 from level n (z_n, rate_n) and the state z_f at alpha_f:
-    the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's rate update."""
+    """z and its rate at level n + 1 from level n (z_n, rate_n) and the state z_f at alpha_f
+    (scalars or arrays): the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's
+    rate update."""
     z_next = z_n + (z_f - z_n) / alpha_f
     return z_next, rate_n + (z_next - z_n - dt * rate_n) / (gamma * dt)
 
@@ -160,12 +162,18 @@ def _alpha_level(alpha_f, gamma, dt, c, omega_const, theta_n, rate_n, theta_t_n,
                  velocity_n, acceleration_n, theta_f, velocity_f):  # fmt: skip  # pragma: no cover
     """:meth:`GeneralizedAlpha.level_after`'s arrays: theta, its rate, theta_t, theta_tt [nn],
     velocity, acceleration [nn, 2] at level n + 1, by :func:`_alpha_advance` on each (theta_t
-    at alpha_f is c theta_f + omega_const); one compiled call."""
-    theta, rate = _alpha_advance(alpha_f, gamma, dt, theta_n, rate_n, theta_f)
-    omega, omega_rate = _alpha_advance(alpha_f, gamma, dt, theta_t_n, theta_tt_n,
-                                       c * theta_f + omega_const)  # fmt: skip
-    velocity, acceleration = _alpha_advance(alpha_f, gamma, dt, velocity_n, acceleration_n,
-                                            velocity_f)  # fmt: skip
+    at alpha_f is c theta_f + omega_const); one compiled call, one pass, no temporaries."""
+    theta, rate = np.empty_like(theta_n), np.empty_like(theta_n)
+    omega, omega_rate = np.empty_like(theta_n), np.empty_like(theta_n)
+    velocity, acceleration = np.empty_like(velocity_n), np.empty_like(velocity_n)
+    for j in range(theta_n.shape[0]):
+        theta[j], rate[j] = _alpha_advance(alpha_f, gamma, dt, theta_n[j], rate_n[j], theta_f[j])
+        omega[j], omega_rate[j] = _alpha_advance(alpha_f, gamma, dt, theta_t_n[j], theta_tt_n[j],
+                                                 c * theta_f[j] + omega_const[j])  # fmt: skip
+        for i in range(velocity_n.shape[1]):
+            velocity[j, i], acceleration[j, i] = _alpha_advance(
+                alpha_f, gamma, dt, velocity_n[j, i], acceleration_n[j, i], velocity_f[j, i]
+            )
     return theta, rate, omega, omega_rate, velocity, acceleration
 
 
@@ -265,17 +273,17 @@ class GeneralizedAlpha:
 
     rho_infinity: float = 0.5  # the scenario default (benchmarks/results/accuracy_cost.md)
 
-    @property
+    @cached_property
     def alpha_m(self) -> float:
         """Where in the step the rates are taken (fraction of dt)."""
         return (3.0 - self.rho_infinity) / (2.0 * (1.0 + self.rho_infinity))
 
-    @property
+    @cached_property
     def alpha_f(self) -> float:
         """Where in the step the state is taken (fraction of dt)."""
         return 1.0 / (1.0 + self.rho_infinity)
 
-    @property
+    @cached_property
     def gamma(self) -> float:
         """The weight of the new rate in the state's update; second order needs this value."""
         return 0.5 + self.alpha_m - self.alpha_f

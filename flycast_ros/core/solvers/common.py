@@ -35,10 +35,11 @@ below to count as converged (see :func:`newton_iterate`)."""
 class NewtonSettings:
     """Stopping rule and budget of the nonlinear iteration."""
 
-    # The paper's De (66) is 0.05. At the defaults 1e-4 moves the benchmark line by 7e-5 m
-    # against 1e-6 and saves 16 % of the iterations, 0.05 moves it by 3.4 mm
+    # The paper's De (66) is 0.05. On the benchmark at target 1's settings 1e-3 moves the line
+    # by well under a millimetre against 1e-6, 0.05 by millimetres, against the discretisation's
+    # 1.5 cm; 1e-3 takes about 12 % fewer iterations than 1e-4 and 17 % fewer factorisations
     # (benchmarks/results/tolerance_study.md; the box scheme's study: < 1e-7 m and 1.2 cm)
-    tolerance: float = 1e-4
+    tolerance: float = 1e-3
     max_iterations: int = 12
     floors: tuple[float, float, float, float] = DEFAULT_FLOORS
 
