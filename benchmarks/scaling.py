@@ -3,15 +3,15 @@
     .venv/bin/python benchmarks/scaling.py [--nodes 200 400 ... 3000] [--at 0.705] [--repeat 20]
         [--discretisation box|hermite_simpson] [--out scaling.md]
 
-For each node count the benchmark cast is run once up to ``--at`` (just after the stop, the
-line's hardest phase), the next step's inputs (time rates, rod-tip velocity, predictor
-guess, step size) are frozen, and that one step is solved ``--repeat`` times from the same
-inputs. Time per step is the best of the repeats; time per iteration is that divided by the
-step's Newton iterations. A power law t = a nn^b is fitted by least squares in log-log.
-The solver factorises at every iterate here (full Newton, ``reuse_factors`` off), so every
-iteration is a Jacobian, a factorisation and a solve; the last column is a chord iteration
-(residual and back substitution on kept factors, the cheap iterations of a cast), timed by
-solving the same step again with reuse on.
+For each node count the benchmark cast is run once on fixed 0.4 ms steps up to ``--at``
+(just after the stop, the line's hardest phase), the next step's inputs (time rates,
+rod-tip velocity, predictor guess, step size) are frozen, and that one step is solved
+``--repeat`` times from the same inputs. Time per step is the best of the repeats; time per
+iteration is that divided by the step's Newton iterations. A power law t = a nn^b is fitted
+by least squares in log-log. The solver factorises at every iterate here (full Newton,
+``reuse_factors`` off), so every iteration is a Jacobian, a factorisation and a solve; the
+last column is a chord iteration (residual and back substitution on kept factors, the cheap
+iterations of a cast), timed by solving the same step again with reuse on.
 Writes benchmarks/results/scaling.md.
 """
 
@@ -26,6 +26,11 @@ import numpy as np  # noqa: E402
 
 from flycast_ros.config.scenario import build_simulator, load_scenario  # noqa: E402
 
+FIXED_STEPS = {"schedule.type": "fixed", "schedule.dt": 4e-4}
+"""The defaults' schedule: every node count reaches ``--at`` on the same steps and then
+solves a step of the same size (on the benchmark's adaptive schedule the step, and with it
+the iterations, varied with the node count)."""
+
 
 def frozen_step(nn: int, at: float, solver: str, discretisation: str = "box"):
     """The simulator after the cast's steps up to ``at`` and the inputs of its next step
@@ -34,7 +39,7 @@ def frozen_step(nn: int, at: float, solver: str, discretisation: str = "box"):
     scenario = load_scenario(
         _common.BENCHMARK,
         {"solver.ds": length / (nn - 1), "solver.method": solver,
-         "solver.discretisation": discretisation},
+         "solver.discretisation": discretisation, **FIXED_STEPS},
     )  # fmt: skip
     sim = build_simulator(scenario)
     sim.advance_to(at, scenario.rod_tip)

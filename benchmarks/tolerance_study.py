@@ -65,15 +65,10 @@ def main() -> None:
         f"{args.window[1]} s; tension difference: the largest |T_tip - T_tip,ref| over the "
         "same frames, relative to the reference's peak rod-tip tension.",
         "",
-        "| De | steps | retries | iterations | mean it./step | wall (s) | max line difference (m) "
-        f"| max tip-tension difference (% of peak) | steps with 1 | ... | {max_it} iterations |",
-        "|---|---|---|---|---|---|---|---|" + "---|" * 1,
+        "| De | steps | retries | iterations | mean it./step | factorisations | wall (s) "
+        f"| max line difference (m) | max tip-tension difference (% of peak) | {head} |",
+        "|---|---|---|---|---|---|---|---|---|" + "---|" * max_it,
     ]
-    lines[-2] = (
-        "| De | steps | retries | iterations | mean it./step | wall (s) | max line difference (m) "
-        f"| max tip-tension difference (% of peak) | {head} |"
-    )
-    lines[-1] = "|---|---|---|---|---|---|---|---|" + "---|" * max_it
     peak = float(np.max(ref.step_tip_tension))
     for tol, res in runs.items():
         its = res.step_iterations.astype(int)
@@ -86,9 +81,8 @@ def main() -> None:
             dline = dten = "n/a"
         lines.append(
             f"| {tol:g} | {res.step_t.size} | {int(res.step_retries.sum())} | {int(its.sum())} | "
-            f"{its.mean():.2f} | {res.wall_time:.2f} | {dline} | {dten} | "
-            + " | ".join(str(int(h)) for h in hist)
-            + " |"
+            f"{its.mean():.2f} | {int(res.step_factorizations.sum())} | {res.wall_time:.2f} | "
+            f"{dline} | {dten} | " + " | ".join(str(int(h)) for h in hist) + " |"
         )
     lines += ["", "(Columns 1.. give the number of accepted steps that took that many "
               "Newton iterations.)"]  # fmt: skip

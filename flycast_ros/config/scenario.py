@@ -80,8 +80,8 @@ DEFAULTS: dict[str, Any] = {
         "time_scheme": "generalized_alpha",
         "gamma": 0.6,  # newmark only
         # generalized_alpha only: 0 is bdf2, 1 no damping. 0.5: within 2 cm on the benchmark
-        # (0.6 is closer, 0.4 not within); on the peers' snap 102 Newton attempts fail at
-        # 0.5, 3562 at 0.6 (benchmarks/results/accuracy_cost.md, turnover.md)
+        # (0.6 is closer, 0.4 not within); on the peers' snap 29 Newton attempts fail at
+        # 0.5, 248 at 0.6 (benchmarks/results/accuracy_cost.md, turnover.md)
         "rho_infinity": 0.5,
         "tolerance": 1e-3,  # relative change (66), see NewtonSettings
         "max_iterations": 12,
