@@ -41,7 +41,7 @@ import time
 import _common
 import numpy as np
 
-from flycast_ros.config.scenario import build_simulator, load_scenario
+from flycast_ros.config.scenario import DEFAULTS, build_simulator, load_scenario
 from flycast_ros.core.cast import run_cast
 from flycast_ros.core.simulation import SolverFailure
 
@@ -122,8 +122,10 @@ SOLVERS = ("block", "banded", "shooting")
 
 
 def tag(settings: dict) -> str:
-    """A file name for a settings dict."""
-    return "_".join(f"{k.split('.')[-1]}-{v}" for k, v in sorted(settings.items()))
+    """A file name for a settings dict, the default Newton tolerance written in where the
+    settings leave it out (so a cache made under another default is not replayed)."""
+    full = {"solver.tolerance": DEFAULTS["solver"]["tolerance"], **settings}
+    return "_".join(f"{k.split('.')[-1]}-{v}" for k, v in sorted(full.items()))
 
 
 def run(settings: dict, fresh: bool = False) -> dict | None:

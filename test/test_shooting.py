@@ -46,13 +46,19 @@ class RecordingSolver:
     discretisation = Box()
 
     def __init__(self) -> None:
-        self.inner, self.armed, self.calls = BandedSolver(reuse_factors=False), False, []
+        self.inner, self.armed = BandedSolver(newton=NEWTON, reuse_factors=False), False
+        self.calls = []
 
     def solve(self, model, td, tip_velocity, y_guess):
         result = self.inner.solve(model, td, tip_velocity, y_guess)
         if self.armed:
             self.calls.append((td, tip_velocity.copy(), y_guess.copy(), result))
         return result
+
+
+NEWTON = NewtonSettings(tolerance=1e-4)
+"""The Newton settings of the solvers compared here (the default tolerance is 1e-3; the
+bounds below were set at 1e-4)."""
 
 
 def _model(ds: float) -> LineModel:
@@ -107,7 +113,7 @@ def _end_residuals(model, y, td, v):
 def test_shooting_equals_banded_on_cast_steps(ds, t):
     cast = _cast(ds)
     model, st = cast["model"], cast["steps"][t]
-    solver = ShootingSolver()
+    solver = ShootingSolver(newton=NEWTON)
     res = solver.solve(model, st["td"], st["v"], st["guess"])
     ref = st["banded"]
     assert res.converged, res.notes
@@ -157,7 +163,7 @@ def test_suppression_settings_change_the_basis_not_the_answer(options):
     """Suppression is a change of basis of the same affine solution set (Appendix A)."""
     cast = _cast(0.02)
     model, st = cast["model"], cast["steps"][0.52]
-    solver = ShootingSolver(**options)
+    solver = ShootingSolver(newton=NEWTON, **options)
     res = solver.solve(model, st["td"], st["v"], st["guess"])
     assert res.converged, res.notes
     assert np.all(np.abs(res.y - st["banded"].y) <= _bound(st["banded"].y, solver.newton))
@@ -211,7 +217,7 @@ def test_without_suppression_the_fly_conditions_are_lost(t):
     kept = ShootingSolver(newton=one).solve(model, st["td"], st["v"], exact)
     fly_lost = _end_residuals(model, lost.y, st["td"], st["v"])[2]
     fly_kept = _end_residuals(model, kept.y, st["td"], st["v"])[2]
-    assert lost.change > 1.0  # a million times the tolerance, from the exact solution
+    assert lost.change > 1.0  # 1e4 times the tolerance, from the exact solution
     assert fly_lost > 1e-3  # N: the fly conditions are lost
     assert kept.change < 1e-10
     assert fly_kept < 1e-12
@@ -233,8 +239,8 @@ def test_overflow_is_reported_not_returned():
     assert not res.converged
     assert res.notes["reason"] == "non-finite"
     assert np.all(np.isfinite(res.y))
-    ref = BandedSolver(reuse_factors=False).solve(model, td, v, guess)
-    solver = ShootingSolver()
+    ref = BandedSolver(newton=NEWTON, reuse_factors=False).solve(model, td, v, guess)
+    solver = ShootingSolver(newton=NEWTON)
     good = solver.solve(model, td, v, guess)
     assert ref.converged and good.converged
     assert np.all(np.abs(good.y - ref.y) <= _bound(ref.y, solver.newton))
@@ -248,10 +254,13 @@ def test_simulator_steps_alike_with_either_solver():
     theta0 = np.full(model.grid.s.shape, np.pi)
     sims = [
         Simulator(model, solver, GeneralizedTrapezoid(0.6), AdaptiveSchedule(), theta0)
-        for solver in (BandedSolver(reuse_factors=False), ShootingSolver())
+        for solver in (
+            BandedSolver(newton=NEWTON, reuse_factors=False),
+            ShootingSolver(newton=NEWTON),
+        )
     ]
     tip = Stroke()
-    newton = NewtonSettings()
+    newton = NEWTON
     for _ in range(15):
         banded, shooting = (sim.step(tip) for sim in sims)
         assert (shooting.dt, shooting.iterations) == (banded.dt, banded.iterations)

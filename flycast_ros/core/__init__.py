@@ -13,11 +13,12 @@ process-wide: other packages' cached kernels then share the folder.
 LLVM's loop vectoriser is turned off, process-wide too, unless ``NUMBA_LOOP_VECTORIZE`` is
 set (:func:`_turn_off_loop_vectoriser`). A kernel's cached object holds its own copy of
 every kernel it calls, optimised a second time with it, and a process that loads the caller
-before the callee runs that copy. Vectorised on that second pass, the elimination of the
-block solver's factorisation ran at half its speed (about 250 against 120 us on 251 nodes),
-and the benchmark cast from the cache about 10 % slower than freshly compiled; without the
-vectoriser the copies run as fast as the originals, whose loops it did not vectorise anyway
-(benchmarks/results/loop_vectorizer.md).
+before the callee runs that copy. Vectorised on that second pass, the copy of the block
+solver's factorisation ran at half the original's speed (about 250 against 120 us on 251
+nodes, by hand), and the benchmark cast from the cache about 10 % slower than freshly
+compiled; without the vectoriser the copies run as fast as the originals (the original
+factorisation's machine code has no packed arithmetic either) and the cast from the cache
+6 % faster than with it (benchmarks/results/loop_vectorizer.md).
 """
 
 from __future__ import annotations

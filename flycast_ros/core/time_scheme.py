@@ -150,9 +150,9 @@ def _alpha_rates(c, k, theta, rate_of_theta, theta_t, theta_tt, velocity,
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _alpha_advance(alpha_f, gamma, dt, z_n, rate_n, z_f):  # pragma: no cover - compiled
-    """z and its rate at level n + 1 from level n (z_n, rate_n) and the state z_f at alpha_f
-    (scalars or arrays): the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's
-    rate update."""
+    """z and its rate at level n + 1 from level n (z_n, rate_n) and the state z_f at alpha_f,
+    one value each: the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's rate
+    update."""
     z_next = z_n + (z_f - z_n) / alpha_f
     return z_next, rate_n + (z_next - z_n - dt * rate_n) / (gamma * dt)
 
