@@ -11,7 +11,8 @@ iteration is that divided by the step's Newton iterations. A power law t = a nn^
 by least squares in log-log. The solver factorises at every iterate here (full Newton,
 ``reuse_factors`` off), so every iteration is a Jacobian, a factorisation and a solve; the
 last column is a chord iteration (residual and back substitution on kept factors, the cheap
-iterations of a cast), timed by solving the same step again with reuse on.
+iterations of a cast), timed by solving the same step again with reuse on; the last is the
+mean wall time of the cast's steps up to ``--at`` (chord iterations and all, as a cast runs).
 Writes benchmarks/results/scaling.md.
 """
 
@@ -33,8 +34,9 @@ the iterations, varied with the node count)."""
 
 
 def frozen_step(nn: int, at: float, solver: str, discretisation: str = "box"):
-    """The simulator after the cast's steps up to ``at`` and the inputs of its next step
-    (``nn`` nodes; Hermite-Simpson adds a midpoint between every two)."""
+    """The simulator after the cast's steps up to ``at``, the inputs of its next step
+    (``nn`` nodes; Hermite-Simpson adds a midpoint between every two) and the mean wall
+    time (s) of the cast's steps up to ``at``."""
     length = 5.0
     scenario = load_scenario(
         _common.BENCHMARK,
@@ -42,10 +44,12 @@ def frozen_step(nn: int, at: float, solver: str, discretisation: str = "box"):
          "solver.discretisation": discretisation, **FIXED_STEPS},
     )  # fmt: skip
     sim = build_simulator(scenario)
-    sim.advance_to(at, scenario.rod_tip)
+    t0 = time.perf_counter()
+    steps = len(sim.advance_to(at, scenario.rod_tip))
+    cast_step = (time.perf_counter() - t0) / steps
     dt = sim.next_dt(scenario.rod_tip)
     td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, dt)  # the simulator's own
-    return sim, td, v_tip, guess, dt
+    return sim, td, v_tip, guess, dt, cast_step
 
 
 def main() -> None:
@@ -60,8 +64,10 @@ def main() -> None:
     parser.add_argument("--out", default="scaling.md")
     args = parser.parse_args()
     rows = []
+    frozen_step(args.nodes[0], 0.01, args.solver, args.discretisation)  # compile the kernels
     for nn in args.nodes:
-        sim, td, v_tip, guess, dt = frozen_step(nn, args.at, args.solver, args.discretisation)
+        sim, td, v_tip, guess, dt, cast_step = frozen_step(nn, args.at, args.solver,
+                                                           args.discretisation)  # fmt: skip
         model = sim.model
         solver = sim.solver
         if hasattr(solver, "reuse_factors"):
@@ -85,7 +91,7 @@ def main() -> None:
                 times.append((time.perf_counter() - t0) / res.iterations)
             chord = min(times)
         nodes = solver.discretisation.n_nodes(model.n_nodes)
-        rows.append((nodes, sim.time, dt, its, result.converged, wall, cpu, chord))
+        rows.append((nodes, sim.time, dt, its, result.converged, wall, cpu, chord, cast_step))
         print(
             f"nn={nodes}: t={sim.time:.4f} s dt={dt:.2e} s, {its} iterations, "
             f"{1e3 * wall:.3f} ms/step, {1e3 * wall / its:.3f} ms/iteration (wall, best of "
@@ -96,27 +102,31 @@ def main() -> None:
     step = np.array([r[5] for r in rows])
     per_it = step / np.array([r[3] for r in rows])
     cpu_it = np.array([r[6] for r in rows]) / np.array([r[3] for r in rows])
+    cast = np.array([r[8] for r in rows])
     fits = {
         name: np.polyfit(np.log(nn), np.log(v), 1)
-        for name, v in (("step", step), ("iteration", per_it), ("iteration_cpu", cpu_it))
-    }
+        for name, v in (("step", step), ("iteration", per_it), ("iteration (cpu)", cpu_it),
+                        (f"step over the cast to {args.at} s (mean)", cast))
+    }  # fmt: skip
     lines = [
         f"Solver: {args.solver}, discretisation in s: {args.discretisation} (nodes: the "
         f"unknowns' nodes). {_common.machine()}.",
         "",
         f"One step just after the stop (the cast run up to t = {args.at} s at each node "
         f"count, then the next step solved {args.repeat} times from the same inputs; "
-        "best time of the repeats).",
+        "best time of the repeats); and the mean wall time of the cast's steps up to there "
+        "(a steadier measure of a step's cost than one step, whose iterations vary).",
         "",
         "| nodes | t (s) | dt (s) | iterations | ms / step (wall) | ms / iteration (wall) | "
-        "ms / iteration (cpu) | us / iteration / node | ms / chord iteration (wall) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "ms / iteration (cpu) | us / iteration / node | ms / chord iteration (wall) | "
+        "ms / step over the cast (mean) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for (n_, t, dt, its, conv, wall, cpu, chord), pi in zip(rows, per_it, strict=True):
+    for (n_, t, dt, its, conv, wall, cpu, chord, c_step), pi in zip(rows, per_it, strict=True):
         lines.append(
             f"| {n_} | {t:.4f} | {dt:.2e} | {its}{'' if conv else ' (not converged)'} | "
             f"{1e3 * wall:.3f} | {1e3 * pi:.3f} | {1e3 * cpu / its:.3f} | {1e6 * pi / n_:.3f} | "
-            f"{1e3 * chord:.3f} |"
+            f"{1e3 * chord:.3f} | {1e3 * c_step:.3f} |"
         )
     lines += [
         "",
@@ -127,9 +137,7 @@ def main() -> None:
         "|---|---|---|",
     ]
     for name, (b, loga) in fits.items():
-        lines.append(
-            f"| time per {name.replace('_cpu', ' (cpu)')} | {b:.3f} | {np.exp(loga):.3e} |"
-        )
+        lines.append(f"| time per {name} | {b:.3f} | {np.exp(loga):.3e} |")
     table = "\n".join(lines) + "\n"
     print(table)
     _common.write(args.out, f"{args.solver} solver ({args.discretisation}): cost against node "
