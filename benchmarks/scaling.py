@@ -9,10 +9,11 @@ rod-tip velocity, predictor guess, step size) are frozen, and that one step is s
 ``--repeat`` times from the same inputs. Time per step is the best of the repeats; time per
 iteration is that divided by the step's Newton iterations. A power law t = a nn^b is fitted
 by least squares in log-log. The solver factorises at every iterate here (full Newton,
-``reuse_factors`` off), so every iteration is a Jacobian, a factorisation and a solve; the
-last column is a chord iteration (residual and back substitution on kept factors, the cheap
-iterations of a cast), timed by solving the same step again with reuse on; the last is the
-mean wall time of the cast's steps up to ``--at`` (chord iterations and all, as a cast runs).
+``reuse_factors`` off), so every iteration is a Jacobian, a factorisation and a solve. The
+chord-iteration column (residual and back substitution on kept factors, the cheap
+iterations of a cast) is timed by solving the same step again with reuse on; the last
+column is the mean wall time of the cast's steps up to ``--at`` (chord iterations and all,
+as a cast runs).
 Writes benchmarks/results/scaling.md.
 """
 
