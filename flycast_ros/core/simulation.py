@@ -42,12 +42,12 @@ def _velocity_and_differences(y, theta_pred, vel_pred, vel):  # pragma: no cover
     """The inertial velocity vel [nn, 2] of the solution y [nn, 6] (:func:`inertial_velocity`),
     and its largest differences from the predictor: in theta (rad) and in velocity (m/s)."""
     inertial_velocity(y, vel)
-    theta_err, vel_err = 0.0, 0.0
+    theta_err, vel_err2 = 0.0, 0.0
     for j in range(y.shape[0]):
         theta_err = max(theta_err, abs(y[j, THETA] - theta_pred[j]))
         d1, d2 = vel[j, 0] - vel_pred[j, 0], vel[j, 1] - vel_pred[j, 1]
-        vel_err = max(vel_err, np.sqrt(d1 * d1 + d2 * d2))
-    return theta_err, vel_err
+        vel_err2 = max(vel_err2, d1 * d1 + d2 * d2)
+    return theta_err, np.sqrt(vel_err2)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -66,16 +66,18 @@ def _extrapolate(y, rate, curvature, h, last_dt):  # pragma: no cover - compiled
 def _next_level(y, y_solved, fraction, dt, rate, last_dt):  # pragma: no cover - compiled
     """The step's end y [nn, 6] from the solution at ``fraction`` of a step of ``dt`` s (the
     straight line through y and it), and the new divided differences (rate, curvature) of
-    :func:`_extrapolate`, in new arrays (compiled: one pass, no temporaries)."""
+    :func:`_extrapolate`, in new arrays (compiled: one pass, no temporaries; multiplied by
+    reciprocals: divisions took most of its time)."""
     y_next, rate_next, curvature_next = np.empty_like(y), np.empty_like(y), np.empty_like(y)
+    inv_fraction, inv_dt, inv_span = 1.0 / fraction, 1.0 / dt, 1.0 / (dt + last_dt)
     for j in range(y.shape[0]):
         for p in range(y.shape[1]):
             z = y_solved[j, p]
             if fraction != 1.0:
-                z = y[j, p] + (z - y[j, p]) / fraction
-            r = (z - y[j, p]) / dt
+                z = y[j, p] + (z - y[j, p]) * inv_fraction
+            r = (z - y[j, p]) * inv_dt
             y_next[j, p], rate_next[j, p] = z, r
-            curvature_next[j, p] = (r - rate[j, p]) / (dt + last_dt)
+            curvature_next[j, p] = (r - rate[j, p]) * inv_span
     return y_next, rate_next, curvature_next
 
 
