@@ -1,0 +1,151 @@
+"""Where target 1's candidate spends its wall time: Newton iterations, factorisations and the
+step around them, phase by phase of the benchmark cast.
+
+    .venv/bin/python benchmarks/cost_breakdown.py [--at 0.7] [--repeat 30] [--casts 3]
+
+1. Casts target 1's candidate (``_common.CANDIDATE``) over the whole 1.13 s, ``--casts``
+   times after the kernels are loaded (wall time: the best run's), and counts the accepted
+   steps, Newton iterations and factorisations in each phase of the cast (:data:`PHASES`).
+2. Times the pieces on the step after ``--at`` s, each called directly, best of
+   ``--repeat`` batches: a chord iteration (residual, end conditions, back substitution and
+   midpoint updates, :func:`~flycast_ros.core.solvers.block._newton_update`, then
+   :func:`~flycast_ros.core.solvers.common.apply_update`); a Jacobian evaluated and
+   factorised (:func:`~flycast_ros.core.solvers.block._evaluate_and_factorise`); and the
+   step around the solve: ``run_cast`` over the cast's first 0.1 s with the compiled Newton
+   loop replaced by a stub that takes the guess as the solution at once (time rates,
+   predictor, guess, velocities, the next level, the recording: the same work at any
+   state), per step.
+3. Composes iterations x t_iteration + factorisations x t_factorisation + steps x t_step,
+   by phase and in all, and sets it beside the measured wall time. Best-of timings are
+   the machine's fast state, so the composed time is at or below the measured one.
+
+Prints the tables and writes benchmarks/results/cost_breakdown.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import _common  # noqa: F401  (one core, before numpy)
+import numpy as np  # noqa: E402
+
+from flycast_ros.config.scenario import build_simulator, load_scenario  # noqa: E402
+from flycast_ros.core.cast import run_cast  # noqa: E402
+from flycast_ros.core.solvers import block  # noqa: E402
+from flycast_ros.core.solvers.common import apply_update, cached_workspace  # noqa: E402
+
+PHASES = (("stroke", 0.0, 0.5), ("stop", 0.5, 0.65), ("loop's travel", 0.65, 0.95),
+          ("turnover", 0.95, 1.13))  # fmt: skip
+"""(name, start s, end s): the phases of error_origin.md, and the stretch after 0.95 s where
+the reference is no longer converged."""
+
+
+def best_time(call, batch: int, repeat: int) -> float:
+    """Best mean wall time (s) of ``call()`` over ``repeat`` batches of ``batch`` calls."""
+    call()
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(batch):
+            call()
+        best = min(best, (time.perf_counter() - t0) / batch)
+    return best
+
+
+def piece_times(scenario, at: float, repeat: int) -> dict[str, float]:
+    """Wall time (s) of a chord iteration, a factorisation and a step around the solve, on
+    the step after ``at`` s (see the module docstring)."""
+    sim = build_simulator(scenario)
+    sim.advance_to(at, scenario.rod_tip)
+    td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, sim.next_dt(scenario.rod_tip))
+    solver, model = sim.solver, sim.model
+    ws = cached_workspace(solver.workspace_type(), guess.shape[0])
+    rates = (td.c, td.omega_const, td.alpha_const, td.accel_const)
+    h = solver.discretisation.interval(model)
+    simpson = solver.discretisation.name == "hermite_simpson"
+    head = (simpson, guess, rates, model.section_arrays, v_tip, model.fly_parameters, ws.F, ws.J,
+            h, ws.R, ws.A, ws.B, ws.W, ws.piv, ws.final, ws.final_piv)  # fmt: skip
+    floors = solver.newton.floor_vector()
+
+    def factorise():
+        block._evaluate_and_factorise(*head)
+
+    def iterate():
+        update = block._newton_update(*head, ws.top, ws.z, ws.dy, True)
+        apply_update(guess, update, solver.max_theta_step, floors, ws.y_new)
+
+    times = {"iteration": best_time(iterate, 50, repeat),
+             "factorisation": best_time(factorise, 20, repeat)}  # fmt: skip
+    compiled, stub = block._newton_solve, (lambda *args: (block._CONVERGED, 3, 0.0, 0))
+    best = np.inf
+    for _ in range(max(3, repeat // 5)):
+        stubbed = build_simulator(scenario)
+        block._newton_solve = stub  # the guess is taken as the solution, at once
+        try:
+            result = run_cast(stubbed, scenario.rod_tip, 0.1, scenario.get("output.interval"))
+        finally:
+            block._newton_solve = compiled
+        best = min(best, result.wall_time / result.step_t.size)
+    times["step"] = best
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--at", type=float, default=0.7)
+    parser.add_argument("--repeat", type=int, default=30)
+    parser.add_argument("--casts", type=int, default=3)
+    parser.add_argument("--out", default="cost_breakdown.md")
+    args = parser.parse_args()
+    scenario = load_scenario(_common.BENCHMARK, _common.CANDIDATE)
+    run_cast(build_simulator(scenario), scenario.rod_tip, 0.01, 0.01)  # load the kernels
+    casts = [run_cast(build_simulator(scenario), scenario.rod_tip, scenario.duration,
+                      scenario.get("output.interval")) for _ in range(args.casts)]  # fmt: skip
+    cast = min(casts, key=lambda c: c.wall_time)
+    t = piece_times(scenario, args.at, args.repeat)
+
+    def row(label: str, inside: np.ndarray) -> tuple[str, np.ndarray]:
+        """The table row of the steps ``inside`` [ns] and its composed times (s) [3]."""
+        steps = int(inside.sum())
+        its = int(cast.step_iterations[inside].sum())
+        facts = int(cast.step_factorizations[inside].sum())
+        parts = np.array([its * t["iteration"], facts * t["factorisation"], steps * t["step"]])
+        cells = " | ".join(f"{1e3 * p:.0f}" for p in (*parts, parts.sum()))
+        return (f"| {label} | {steps} | {its} ({its / steps:.2f}) | {facts} "
+                f"({facts / steps:.3f}) | {cells} |"), parts  # fmt: skip
+
+    rows = [row(f"{name} ({start:g}-{end:g} s)",
+                (cast.step_t > start + 1e-9) & (cast.step_t <= end + 1e-9))[0]
+            for name, start, end in PHASES]  # fmt: skip
+    whole, totals = row("whole cast", np.ones(cast.step_t.size, dtype=bool))
+    rows.append(whole)
+    share = 100 * totals / totals.sum()
+    walls = ", ".join(f"{c.wall_time:.3f}" for c in casts)
+    text = "\n".join([
+        f"{_common.machine()}.",
+        "",
+        f"Target 1's candidate ({_common.CANDIDATE}) over the whole cast; pieces timed on the "
+        f"step after {args.at} s, best of {args.repeat} batches (method: the script's "
+        "docstring).",
+        "",
+        f"- a chord iteration: {1e6 * t['iteration']:.1f} us; a Jacobian evaluated and "
+        f"factorised: {1e6 * t['factorisation']:.1f} us; the step around the solve: "
+        f"{1e6 * t['step']:.1f} us",
+        f"- measured wall time of the cast: {cast.wall_time:.3f} s (best of {walls} s), real-time "
+        f"factor {scenario.duration / cast.wall_time:.2f}; composed from the pieces: "
+        f"{totals.sum():.3f} s (iterations {share[0]:.0f} %, factorisations {share[1]:.0f} %, "
+        f"the step around them {share[2]:.0f} %)",
+        "",
+        "| phase | steps | iterations (a step) | factorisations (a step) | iterations (ms) | "
+        "factorisations (ms) | the step around them (ms) | composed (ms) |",
+        "|---|---|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ])  # fmt: skip
+    print(text)
+    _common.write(args.out, "Where the candidate's wall time goes (issue 5, target 1)", text)
+
+
+if __name__ == "__main__":
+    main()
