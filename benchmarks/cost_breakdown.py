@@ -4,8 +4,9 @@ step around them, phase by phase of the benchmark cast.
     .venv/bin/python benchmarks/cost_breakdown.py [--at 0.7] [--repeat 30] [--casts 3]
 
 1. Casts target 1's candidate (``_common.CANDIDATE``) over the whole 1.13 s, ``--casts``
-   times after the kernels are loaded (wall time: the best run's), and counts the accepted
-   steps, Newton iterations and factorisations in each phase of the cast (:data:`PHASES`).
+   times after the kernels are loaded (wall time: the best run's, of which the time inside
+   the compiled Newton loop is timed call by call), and counts the accepted steps, Newton
+   iterations and factorisations in each phase of the cast (:data:`PHASES`).
 2. Times the pieces on the step after ``--at`` s, each called directly, best of
    ``--repeat`` batches: a chord iteration (residual, end conditions, back substitution and
    midpoint updates, :func:`~flycast_ros.core.solvers.block._newton_update`, then
@@ -16,8 +17,9 @@ step around them, phase by phase of the benchmark cast.
    predictor, guess, velocities, the next level, the recording: the same work at any
    state), per step.
 3. Composes iterations x t_iteration + factorisations x t_factorisation + steps x t_step,
-   by phase and in all, and sets it beside the measured wall time. Best-of timings are
-   the machine's fast state, so the composed time is at or below the measured one.
+   by phase and in all, and sets it beside the measured wall time, inside the Newton loop
+   and around it. Best-of timings on one frozen step are the machine's fast state with warm
+   caches, so the composed times are at or below the measured ones.
 
 Prints the tables and writes benchmarks/results/cost_breakdown.md.
 """
@@ -91,6 +93,26 @@ def piece_times(scenario, at: float, repeat: int) -> dict[str, float]:
     return times
 
 
+def timed_cast(scenario) -> tuple:
+    """The whole cast (CastResult) and the wall time (s) spent inside the compiled Newton
+    loop (:func:`~flycast_ros.core.solvers.block._newton_solve`, timed call by call)."""
+    compiled, spent = block._newton_solve, [0.0]
+
+    def timed(*args):
+        t0 = time.perf_counter()
+        out = compiled(*args)
+        spent[0] += time.perf_counter() - t0
+        return out
+
+    block._newton_solve = timed
+    try:
+        cast = run_cast(build_simulator(scenario), scenario.rod_tip, scenario.duration,
+                        scenario.get("output.interval"))  # fmt: skip
+    finally:
+        block._newton_solve = compiled
+    return cast, spent[0]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--at", type=float, default=0.7)
@@ -100,9 +122,8 @@ def main() -> None:
     args = parser.parse_args()
     scenario = load_scenario(_common.BENCHMARK, _common.CANDIDATE)
     run_cast(build_simulator(scenario), scenario.rod_tip, 0.01, 0.01)  # load the kernels
-    casts = [run_cast(build_simulator(scenario), scenario.rod_tip, scenario.duration,
-                      scenario.get("output.interval")) for _ in range(args.casts)]  # fmt: skip
-    cast = min(casts, key=lambda c: c.wall_time)
+    casts = [timed_cast(scenario) for _ in range(args.casts)]
+    cast, in_newton = min(casts, key=lambda c: c[0].wall_time)
     t = piece_times(scenario, args.at, args.repeat)
 
     def row(label: str, inside: np.ndarray) -> tuple[str, np.ndarray]:
@@ -121,7 +142,8 @@ def main() -> None:
     whole, totals = row("whole cast", np.ones(cast.step_t.size, dtype=bool))
     rows.append(whole)
     share = 100 * totals / totals.sum()
-    walls = ", ".join(f"{c.wall_time:.3f}" for c in casts)
+    walls = ", ".join(f"{c.wall_time:.3f}" for c, _ in casts)
+    composed_newton = totals[0] + totals[1]
     text = "\n".join([
         f"{_common.machine()}.",
         "",
@@ -136,6 +158,9 @@ def main() -> None:
         f"factor {scenario.duration / cast.wall_time:.2f}; composed from the pieces: "
         f"{totals.sum():.3f} s (iterations {share[0]:.0f} %, factorisations {share[1]:.0f} %, "
         f"the step around them {share[2]:.0f} %)",
+        f"- in that cast, measured inside the compiled Newton loop: {in_newton:.3f} s (composed: "
+        f"{composed_newton:.3f} s), around it: {cast.wall_time - in_newton:.3f} s (composed: "
+        f"{totals[2]:.3f} s)",
         "",
         "| phase | steps | iterations (a step) | factorisations (a step) | iterations (ms) | "
         "factorisations (ms) | the step around them (ms) | composed (ms) |",
