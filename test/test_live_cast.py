@@ -93,6 +93,18 @@ def test_follows_input_in_whole_steps_and_stamps_with_input_time() -> None:
     assert live.counts["received"] == live.buffer.counters.accepted == 81
 
 
+def test_peak_rod_tip_force_is_kept_with_its_input_stamp() -> None:
+    """The exit summary's peak pull is the largest of the published line states' and names
+    the input stamp of that state, so a spike in a long run can be found in its input."""
+    live = make_live()
+    outs = feed(live, T0, T0 + 0.3, lambda t: (0.0 if t < 0.1 else 3.0, 0.0, 0.0))
+    forces = [float(np.hypot(*o.snapshot.rod_tip_force)) for o in outs]
+    k = int(np.argmax(forces))
+    assert abs(outs[k].stamp - (T0 + 0.1)) <= 0.05  # at the rod tip's jump to 3 m/s
+    assert (live.peak_tip_force, live.peak_tip_force_stamp) == (forces[k], outs[k].stamp)
+    assert f"(input stamp {outs[k].stamp:.3f} s)" in live.summary()
+
+
 def test_input_rules_are_counted() -> None:
     live = make_live(input_frame_id="world")
     live.offer_twist(T0, "world", (1.0, 0.0, 0.0), T0)

@@ -282,6 +282,7 @@ class LiveCast:
         self.totals = {"simulated": 0.0, "compute": 0.0, "recording": 0.0}  # s, since start
         self.skipped_total = 0.0
         self.peak_tip_force = 0.0  # N, largest line pull on the rod tip since start-up
+        self.peak_tip_force_stamp = math.nan  # input stamp (s) of the line state with that pull
         self.last_error = ""
         self.error_until = 0.0
         self.window = Window()
@@ -455,7 +456,9 @@ class LiveCast:
         self.totals["simulated"] += sim.time - t0
         self.rod_tip.expire_blend(sim.time)
         self.snapshot = snap
-        self.peak_tip_force = max(self.peak_tip_force, float(np.hypot(*snap.rod_tip_force)))
+        force = float(np.hypot(*snap.rod_tip_force))
+        if force > self.peak_tip_force:
+            self.peak_tip_force, self.peak_tip_force_stamp = force, sim.time + self.rod_tip.offset
         self.buffer.discard_before(sim.time + self.rod_tip.offset)
 
     def _skip(self, lag: float) -> None:
@@ -596,7 +599,8 @@ class LiveCast:
             f"received {self.counts['received']} input messages ({c.accepted} accepted, "
             f"{c.dropped} dropped), published {self.counts['published']} line states, "
             f"simulated {self.sim.time:.3f} s, skipped {self.skipped_total:.3f} s of input, "
-            f"peak rod-tip force {self.peak_tip_force:.4g} N, "
+            f"peak rod-tip force {self.peak_tip_force:.4g} N (input stamp "
+            f"{self.peak_tip_force_stamp:.3f} s), "
             f"{self.counts['solver_failures']} solver failures, {self.counts['resets']} resets"
             f"{recording}"
         )
