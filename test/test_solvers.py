@@ -8,6 +8,8 @@ Newton tolerance, so they change a converged step by at most ~1e-6 relative at t
 steps that stays at the micrometre / micronewton level.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -22,6 +24,7 @@ from flycast_ros.core.solvers.common import (
     NewtonSettings,
     interval_residual,
     iteration_verdict,
+    newton_iterate,
     relative_change,
 )
 from flycast_ros.core.time_scheme import BDF2, History
@@ -127,6 +130,55 @@ def test_compiled_and_python_newton_loops_decide_alike():
     assert blocks.step_factorizations.sum() < 0.5 * blocks.step_iterations.sum()
     distance, tension = _largest_differences(banded, blocks)
     assert distance < 1e-9 and tension < 1e-9
+
+
+class _PythonLoopBlockSolver(BlockSolver):
+    """The block solver's kernels driven by the Python Newton loop (newton_iterate) instead
+    of the compiled one (_newton_solve)."""
+
+    def iterate(self, ws, model, td, tip_velocity, y, factors_valid):
+        simpson = self.discretisation.name == "hermite_simpson"
+        rates = (td.c, td.omega_const, td.alpha_const, td.accel_const)
+        head = (model.section_arrays, tip_velocity, model.fly_parameters, ws.F, ws.J,
+                self.discretisation.interval(model), ws.R, ws.A, ws.B, ws.W, ws.piv, ws.final,
+                ws.final_piv)  # fmt: skip
+
+        def factorise(point):
+            return block._evaluate_and_factorise(simpson, point, rates, *head) == 0
+
+        def update(point, fresh):
+            return block._newton_update(simpson, point, rates, *head, ws.top, ws.z, ws.dy,
+                                        not fresh)  # fmt: skip
+
+        ws.factors_of = None
+        result = newton_iterate(y, factorise, update, self.newton, self.max_theta_step,
+                                self.reuse_factors, factors_valid)  # fmt: skip
+        if result.converged:
+            ws.factors_of = model
+        y[:] = result.y
+        return result
+
+
+@pytest.mark.parametrize("discretisation", ["box", "hermite_simpson"])
+def test_compiled_newton_loop_is_the_python_loop_on_the_same_kernels(discretisation):
+    """The block solver's compiled Newton loop against newton_iterate on the same kernels, at
+    the defaults' scheme (generalised-alpha, factors reused): the same iterations and
+    factorisations at every step and the same cast, bit for bit (the same arithmetic in the
+    same order). Hermite-Simpson is the defaults' discretisation."""
+    sc = load_scenario_dict(
+        {"solver": {"ds": 0.05, "discretisation": discretisation},
+         "schedule": {"type": "fixed", "dt": 4e-4}, "duration": 0.7}
+    )  # fmt: skip
+    compiled = build_simulator(sc)
+    python = build_simulator(sc)
+    fields = {f.name: getattr(compiled.solver, f.name) for f in dataclasses.fields(BlockSolver)}
+    python.solver = _PythonLoopBlockSolver(**fields)
+    a, b = (run_cast(sim, sc.rod_tip, sc.duration, 0.01) for sim in (compiled, python))
+    np.testing.assert_array_equal(a.step_iterations, b.step_iterations)
+    np.testing.assert_array_equal(a.step_factorizations, b.step_factorizations)
+    assert a.step_factorizations.sum() < 0.5 * a.step_iterations.sum()  # chord iterations ran
+    for field in ("x", "z", "tension", "shear", "curvature"):
+        np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
 
 
 @pytest.mark.parametrize("method", ["block", "banded"])
