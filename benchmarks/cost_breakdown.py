@@ -1,25 +1,29 @@
-"""Where target 1's candidate spends its wall time: Newton iterations, factorisations and the
-step around them, phase by phase of the benchmark cast.
+"""Where target 1's candidate spends its wall time: chord iterations, iterations on a fresh
+Jacobian and the step around them, phase by phase of the benchmark cast.
 
     .venv/bin/python benchmarks/cost_breakdown.py [--at 0.7] [--repeat 30] [--casts 3]
+        [--out cost_breakdown.md]
 
 1. Casts target 1's candidate (``_common.CANDIDATE``) over the whole 1.13 s, ``--casts``
    times after the kernels are loaded (wall time: the best run's, of which the time inside
    the compiled Newton loop is timed call by call), and counts the accepted steps, Newton
    iterations and factorisations in each phase of the cast (:data:`PHASES`).
-2. Times the pieces on the step after ``--at`` s, each called directly, best of
-   ``--repeat`` batches: a chord iteration (residual, end conditions, back substitution and
-   midpoint updates, :func:`~flycast_ros.core.solvers.block._newton_update`, then
-   :func:`~flycast_ros.core.solvers.common.apply_update`); a Jacobian evaluated and
-   factorised (:func:`~flycast_ros.core.solvers.block._evaluate_and_factorise`); and the
-   step around the solve: ``run_cast`` over the cast's first 0.1 s with the compiled Newton
-   loop replaced by a stub that takes the guess as the solution at once (time rates,
-   predictor, guess, velocities, the next level, the recording: the same work at any
-   state), per step.
-3. Composes iterations x t_iteration + factorisations x t_factorisation + steps x t_step,
-   by phase and in all, and sets it beside the measured wall time, inside the Newton loop
-   and around it. Best-of timings on one frozen step are the machine's fast state with warm
-   caches, so the composed times are at or below the measured ones.
+2. Times the pieces, best of ``--repeat`` batches, each batch a compiled loop of calls (no
+   Python dispatch, as inside the Newton loop), on the step after ``--at`` s:
+   - a chord iteration: residual, end conditions, back substitution and midpoint updates
+     (:func:`~flycast_ros.core.solvers.block._newton_update`), then
+     :func:`~flycast_ros.core.solvers.common.apply_update`;
+   - an iteration on a fresh Jacobian: the Jacobian evaluated and factorised with the
+     residual (:func:`~flycast_ros.core.solvers.block._evaluate_and_factorise`), then the
+     update without evaluating the residual again, then ``apply_update``;
+   and the step around the solve, per step: ``run_cast`` over the cast's first 0.1 s with
+   the compiled Newton loop replaced by a stub that takes the guess as the solution at once
+   (time rates, predictor, guess, velocities, the next level, the recording: the same work
+   at any state of the line, but with the caches warm that the Newton loop would cool).
+3. Composes (iterations - factorisations) x t_chord + factorisations x t_fresh + steps x
+   t_step, by phase and in all, and sets it beside the measured wall time, inside the
+   Newton loop and around it. The pieces are the machine's best state on one frozen step,
+   so the composition is usually below the measured times; the split it gives is the point.
 
 Prints the tables and writes benchmarks/results/cost_breakdown.md.
 """
@@ -28,12 +32,14 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 
 import _common  # noqa: F401  (one core, before numpy)
+import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from flycast_ros.config.scenario import build_simulator, load_scenario  # noqa: E402
-from flycast_ros.core.cast import run_cast  # noqa: E402
+from flycast_ros.config.scenario import Scenario, build_simulator, load_scenario  # noqa: E402
+from flycast_ros.core.cast import CastResult, run_cast  # noqa: E402
 from flycast_ros.core.solvers import block  # noqa: E402
 from flycast_ros.core.solvers.common import apply_update, cached_workspace  # noqa: E402
 
@@ -43,43 +49,56 @@ PHASES = (("stroke", 0.0, 0.5), ("stop", 0.5, 0.65), ("loop's travel", 0.65, 0.9
 the reference is no longer converged."""
 
 
-def best_time(call, batch: int, repeat: int) -> float:
-    """Best mean wall time (s) of ``call()`` over ``repeat`` batches of ``batch`` calls."""
-    call()
+@numba.njit(nogil=True, error_model="numpy")
+def _chord_iterations(n, simpson, y, rates, sections, v_tip, fly, F, J, h, R, A, B, W, piv,
+                      final, final_piv, top, z, dy, max_theta_step, floors, y_new):  # fmt: skip
+    """``n`` chord iterations' work at y (y is left as it was: the updates go to y_new)."""
+    for _ in range(n):
+        update = block._newton_update(simpson, y, rates, sections, v_tip, fly, F, J, h, R, A, B,
+                                      W, piv, final, final_piv, top, z, dy, True)  # fmt: skip
+        apply_update(y, update, max_theta_step, floors, y_new)
+
+
+@numba.njit(nogil=True, error_model="numpy")
+def _fresh_iterations(n, simpson, y, rates, sections, v_tip, fly, F, J, h, R, A, B, W, piv,
+                      final, final_piv, top, z, dy, max_theta_step, floors, y_new):  # fmt: skip
+    """``n`` iterations' work on a fresh Jacobian at y (y is left as it was)."""
+    for _ in range(n):
+        block._evaluate_and_factorise(simpson, y, rates, sections, v_tip, fly, F, J, h, R, A, B,
+                                      W, piv, final, final_piv)  # fmt: skip
+        update = block._newton_update(simpson, y, rates, sections, v_tip, fly, F, J, h, R, A, B,
+                                      W, piv, final, final_piv, top, z, dy, False)  # fmt: skip
+        apply_update(y, update, max_theta_step, floors, y_new)
+
+
+def best_time(call: Callable[[int], None], batch: int, repeat: int) -> float:
+    """Best mean wall time (s) of one of ``call(batch)``'s ``batch`` repetitions, over
+    ``repeat`` calls."""
+    call(1)
     best = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
-        for _ in range(batch):
-            call()
+        call(batch)
         best = min(best, (time.perf_counter() - t0) / batch)
     return best
 
 
-def piece_times(scenario, at: float, repeat: int) -> dict[str, float]:
-    """Wall time (s) of a chord iteration, a factorisation and a step around the solve, on
-    the step after ``at`` s (see the module docstring)."""
+def piece_times(scenario: Scenario, at: float, repeat: int) -> dict[str, float]:
+    """Wall time (s) of a chord iteration and an iteration on a fresh Jacobian on the step
+    after ``at`` s, and of the step around the solve (see the module docstring)."""
     sim = build_simulator(scenario)
     sim.advance_to(at, scenario.rod_tip)
     td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, sim.next_dt(scenario.rod_tip))
     solver, model = sim.solver, sim.model
     ws = cached_workspace(solver.workspace_type(), guess.shape[0])
-    rates = (td.c, td.omega_const, td.alpha_const, td.accel_const)
-    h = solver.discretisation.interval(model)
-    simpson = solver.discretisation.name == "hermite_simpson"
-    head = (simpson, guess, rates, model.section_arrays, v_tip, model.fly_parameters, ws.F, ws.J,
-            h, ws.R, ws.A, ws.B, ws.W, ws.piv, ws.final, ws.final_piv)  # fmt: skip
-    floors = solver.newton.floor_vector()
-
-    def factorise():
-        block._evaluate_and_factorise(*head)
-
-    def iterate():
-        update = block._newton_update(*head, ws.top, ws.z, ws.dy, True)
-        apply_update(guess, update, solver.max_theta_step, floors, ws.y_new)
-
-    times = {"iteration": best_time(iterate, 50, repeat),
-             "factorisation": best_time(factorise, 20, repeat)}  # fmt: skip
-    compiled, stub = block._newton_solve, (lambda *args: (block._CONVERGED, 3, 0.0, 0))
+    args = (solver.discretisation.name == "hermite_simpson", guess,
+            (td.c, td.omega_const, td.alpha_const, td.accel_const), model.section_arrays, v_tip,
+            model.fly_parameters, ws.F, ws.J, solver.discretisation.interval(model), ws.R, ws.A,
+            ws.B, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z, ws.dy,
+            solver.max_theta_step, solver.newton.floor_vector(), ws.y_new)  # fmt: skip
+    times = {"fresh": best_time(lambda n: _fresh_iterations(n, *args), 20, repeat),
+             "chord": best_time(lambda n: _chord_iterations(n, *args), 50, repeat)}  # fmt: skip
+    compiled, stub = block._newton_solve, (lambda *a: (block._CONVERGED, 3, 0.0, 0))
     best = np.inf
     for _ in range(max(3, repeat // 5)):
         stubbed = build_simulator(scenario)
@@ -93,12 +112,12 @@ def piece_times(scenario, at: float, repeat: int) -> dict[str, float]:
     return times
 
 
-def timed_cast(scenario) -> tuple:
+def timed_cast(scenario: Scenario) -> tuple[CastResult, float]:
     """The whole cast (CastResult) and the wall time (s) spent inside the compiled Newton
     loop (:func:`~flycast_ros.core.solvers.block._newton_solve`, timed call by call)."""
     compiled, spent = block._newton_solve, [0.0]
 
-    def timed(*args):
+    def timed(*args: object) -> tuple:
         t0 = time.perf_counter()
         out = compiled(*args)
         spent[0] += time.perf_counter() - t0
@@ -131,10 +150,11 @@ def main() -> None:
         steps = int(inside.sum())
         its = int(cast.step_iterations[inside].sum())
         facts = int(cast.step_factorizations[inside].sum())
-        parts = np.array([its * t["iteration"], facts * t["factorisation"], steps * t["step"]])
+        parts = np.array([(its - facts) * t["chord"], facts * t["fresh"], steps * t["step"]])
         cells = " | ".join(f"{1e3 * p:.0f}" for p in (*parts, parts.sum()))
-        return (f"| {label} | {steps} | {its} ({its / steps:.2f}) | {facts} "
-                f"({facts / steps:.3f}) | {cells} |"), parts  # fmt: skip
+        per = max(steps, 1)
+        return (f"| {label} | {steps} | {its} ({its / per:.2f}) | {facts} "
+                f"({facts / per:.3f}) | {cells} |"), parts  # fmt: skip
 
     rows = [row(f"{name} ({start:g}-{end:g} s)",
                 (cast.step_t > start + 1e-9) & (cast.step_t <= end + 1e-9))[0]
@@ -143,27 +163,26 @@ def main() -> None:
     rows.append(whole)
     share = 100 * totals / totals.sum()
     walls = ", ".join(f"{c.wall_time:.3f}" for c, _ in casts)
-    composed_newton = totals[0] + totals[1]
     text = "\n".join([
         f"{_common.machine()}.",
         "",
-        f"Target 1's candidate ({_common.CANDIDATE}) over the whole cast; pieces timed on the "
-        f"step after {args.at} s, best of {args.repeat} batches (method: the script's "
-        "docstring).",
+        f"Target 1's candidate ({_common.CANDIDATE}) over the whole cast; the iterations timed "
+        f"on the step after {args.at} s, the step around the solve over the first 0.1 s, best "
+        f"of {args.repeat} batches (method: the script's docstring).",
         "",
-        f"- a chord iteration: {1e6 * t['iteration']:.1f} us; a Jacobian evaluated and "
-        f"factorised: {1e6 * t['factorisation']:.1f} us; the step around the solve: "
-        f"{1e6 * t['step']:.1f} us",
+        f"- a chord iteration: {1e6 * t['chord']:.1f} us; an iteration on a fresh Jacobian (its "
+        f"evaluation and factorisation included): {1e6 * t['fresh']:.1f} us; the step around "
+        f"the solve: {1e6 * t['step']:.1f} us",
         f"- measured wall time of the cast: {cast.wall_time:.3f} s (best of {walls} s), real-time "
         f"factor {scenario.duration / cast.wall_time:.2f}; composed from the pieces: "
-        f"{totals.sum():.3f} s (iterations {share[0]:.0f} %, factorisations {share[1]:.0f} %, "
-        f"the step around them {share[2]:.0f} %)",
+        f"{totals.sum():.3f} s (chord iterations {share[0]:.0f} %, iterations on a fresh "
+        f"Jacobian {share[1]:.0f} %, the step around them {share[2]:.0f} %)",
         f"- in that cast, measured inside the compiled Newton loop: {in_newton:.3f} s (composed: "
-        f"{composed_newton:.3f} s), around it: {cast.wall_time - in_newton:.3f} s (composed: "
-        f"{totals[2]:.3f} s)",
+        f"{totals[0] + totals[1]:.3f} s), around it: {cast.wall_time - in_newton:.3f} s "
+        f"(composed: {totals[2]:.3f} s)",
         "",
-        "| phase | steps | iterations (a step) | factorisations (a step) | iterations (ms) | "
-        "factorisations (ms) | the step around them (ms) | composed (ms) |",
+        "| phase | steps | iterations (a step) | factorisations (a step) | chord iterations "
+        "(ms) | iterations on a fresh Jacobian (ms) | the step around them (ms) | composed (ms) |",
         "|---|---|---|---|---|---|---|---|",
         *rows,
         "",

@@ -94,9 +94,11 @@ def test_follows_input_in_whole_steps_and_stamps_with_input_time() -> None:
 
 
 def test_peak_rod_tip_force_is_kept_with_its_input_stamp() -> None:
-    """The exit summary's peak pull is the largest of the published line states' and names
-    the input stamp of that state, so a spike in a long run can be found in its input."""
+    """The exit summary's peak pull is the largest of the ticks' line states' (the states
+    the node publishes) and names the input stamp of that state, so a spike in a long run
+    can be found in its input; before any line state it names none."""
     live = make_live()
+    assert "input stamp" not in live.summary()
     outs = feed(live, T0, T0 + 0.3, lambda t: (0.0 if t < 0.1 else 3.0, 0.0, 0.0))
     forces = [float(np.hypot(*o.snapshot.rod_tip_force)) for o in outs]
     k = int(np.argmax(forces))

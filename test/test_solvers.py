@@ -59,6 +59,46 @@ def test_block_elimination_solves_the_dense_system(nn):
     assert np.max(np.abs(ws.z - expected)) < 1e-10 * max(1.0, np.max(np.abs(expected)))
 
 
+def _partial_pivoting_pivots(A, B, C0) -> tuple[np.ndarray, int]:
+    """The pivot rows [nn-1, 6] of the block elimination by the rule written out plainly (per
+    node and column, the first row of largest magnitude among those not yet used; numpy, no
+    compiled code), with block._factorise's row exchanges and updates, and the number of
+    columns where two or more candidates tied for the largest magnitude."""
+    nn = A.shape[0] + 1
+    pivots, carried, ties = np.zeros((nn - 1, 6), dtype=int), C0, 0
+    for j in range(nn - 1):
+        w = np.zeros((9, 12))
+        w[:3, :6], w[3:, :6], w[3:, 6:] = carried, A[j], B[j]
+        for k in range(6):
+            size = np.abs(w[k:, k])
+            ties += int(np.count_nonzero(size == size.max()) > 1)
+            p = k + int(np.argmax(size))  # argmax: the first of equal maxima
+            pivots[j, k] = p
+            w[[k, p], k:] = w[[p, k], k:]
+            w[k + 1 :, k:] -= np.outer(w[k + 1 :, k] / w[k, k], w[k, k:])
+        carried = w[6:, 6:]
+    return pivots, ties
+
+
+def test_block_elimination_picks_the_first_largest_pivot_on_ties():
+    """Blocks of small integers, so that candidate pivots tie exactly: the compiled
+    elimination's pivots are the plain rule's, and the solve still equals a dense one."""
+    rng = np.random.default_rng(9)
+    nn = 8
+    A, B = (rng.integers(-2, 3, size=(nn - 1, 6, 6)).astype(float) for _ in range(2))
+    C0, Cl = (rng.integers(-2, 3, size=(3, 6)).astype(float) for _ in range(2))
+    ws = block._Workspace(nn)
+    assert block._factorise(A, B, C0, Cl, ws.W, ws.piv, ws.final, ws.final_piv) == 0
+    expected, ties = _partial_pivoting_pivots(A, B, C0)
+    assert ties >= 3
+    np.testing.assert_array_equal(ws.piv, expected)
+    R, r0, rl = rng.normal(size=(nn - 1, 6)), rng.normal(size=3), rng.normal(size=3)
+    block._solve(R, r0, rl, ws.W, ws.piv, ws.final, ws.final_piv, ws.top, ws.z)
+    M, r = _dense_system(A, B, R, C0, r0, Cl, rl)
+    dense = np.linalg.solve(M, r).reshape(nn, 6)
+    assert np.max(np.abs(ws.z - dense)) < 1e-10 * max(1.0, np.max(np.abs(dense)))
+
+
 def test_block_elimination_reports_a_singular_system():
     nn = 4
     ws = block._Workspace(nn)

@@ -149,12 +149,13 @@ def _alpha_rates(c, k, theta, rate_of_theta, theta_t, theta_tt, velocity,
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _alpha_advance(inv_alpha_f, inv_gamma_dt, dt, z_n, rate_n, z_f):  # pragma: no cover
+def _alpha_advance(inv_af, inv_gdt, dt, z_n, rate_n, z_f):  # pragma: no cover - compiled
     """z and its rate at level n + 1 from level n (z_n, rate_n) and the state z_f at alpha_f,
     one value each: the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's rate
-    update (by the reciprocals 1 / alpha_f and 1 / (gamma dt): divisions cost most)."""
-    z_next = z_n + (z_f - z_n) * inv_alpha_f
-    return z_next, rate_n + (z_next - z_n - dt * rate_n) * inv_gamma_dt
+    update, by the reciprocals ``inv_af`` = 1 / alpha_f and ``inv_gdt`` = 1 / (gamma dt)
+    (divisions took most of the kernel's time)."""
+    z_next = z_n + (z_f - z_n) * inv_af
+    return z_next, rate_n + (z_next - z_n - dt * rate_n) * inv_gdt
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -166,14 +167,14 @@ def _alpha_level(alpha_f, gamma, dt, c, omega_const, theta_n, rate_n, theta_t_n,
     theta, rate = np.empty_like(theta_n), np.empty_like(theta_n)
     omega, omega_rate = np.empty_like(theta_n), np.empty_like(theta_n)
     velocity, acceleration = np.empty_like(velocity_n), np.empty_like(velocity_n)
-    a, g = 1.0 / alpha_f, 1.0 / (gamma * dt)
+    inv_af, inv_gdt = 1.0 / alpha_f, 1.0 / (gamma * dt)
     for j in range(theta_n.shape[0]):
-        theta[j], rate[j] = _alpha_advance(a, g, dt, theta_n[j], rate_n[j], theta_f[j])
-        omega[j], omega_rate[j] = _alpha_advance(a, g, dt, theta_t_n[j], theta_tt_n[j],
+        theta[j], rate[j] = _alpha_advance(inv_af, inv_gdt, dt, theta_n[j], rate_n[j], theta_f[j])
+        omega[j], omega_rate[j] = _alpha_advance(inv_af, inv_gdt, dt, theta_t_n[j], theta_tt_n[j],
                                                  c * theta_f[j] + omega_const[j])  # fmt: skip
         for i in range(velocity_n.shape[1]):
             velocity[j, i], acceleration[j, i] = _alpha_advance(
-                a, g, dt, velocity_n[j, i], acceleration_n[j, i], velocity_f[j, i]
+                inv_af, inv_gdt, dt, velocity_n[j, i], acceleration_n[j, i], velocity_f[j, i]
             )
     return theta, rate, omega, omega_rate, velocity, acceleration
 
@@ -312,11 +313,9 @@ class GeneralizedAlpha:
         """Level n + 1 from the solution at alpha_f: ``theta`` [nn], inertial ``velocity``
         [nn, 2] there, ``td`` the rates of :meth:`derivatives`."""
         h = history
-        # theta is usually a column of the solution: the kernel takes 5 us longer on a strided
-        # array than a copy costs.
         levels = _alpha_level(self.alpha_f, self.gamma, dt, td.c, td.omega_const, h.theta,
                               h.rate_of_theta, h.theta_t, h.theta_tt, h.velocity,
-                              h.acceleration, np.ascontiguousarray(theta), velocity)  # fmt: skip
+                              h.acceleration, theta, velocity)  # fmt: skip
         theta_next, theta_rate_next, omega_next, omega_rate_next, velocity_next, accel_next = levels
         return History(theta_next, omega_next, omega_rate_next, velocity_next, accel_next, dt,
                        None, theta_rate_next)  # fmt: skip

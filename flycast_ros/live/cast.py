@@ -456,10 +456,11 @@ class LiveCast:
         self.totals["simulated"] += sim.time - t0
         self.rod_tip.expire_blend(sim.time)
         self.snapshot = snap
+        input_time = sim.time + self.rod_tip.offset
         force = float(np.hypot(*snap.rod_tip_force))
         if force > self.peak_tip_force:
-            self.peak_tip_force, self.peak_tip_force_stamp = force, sim.time + self.rod_tip.offset
-        self.buffer.discard_before(sim.time + self.rod_tip.offset)
+            self.peak_tip_force, self.peak_tip_force_stamp = force, input_time
+        self.buffer.discard_before(input_time)
 
     def _skip(self, lag: float) -> None:
         sim, w = self.sim, self.window
@@ -595,12 +596,13 @@ class LiveCast:
             if frames
             else ""
         )
+        peak_at = (f" (input stamp {self.peak_tip_force_stamp:.3f} s)"
+                   if math.isfinite(self.peak_tip_force_stamp) else "")  # fmt: skip
         return (
             f"received {self.counts['received']} input messages ({c.accepted} accepted, "
             f"{c.dropped} dropped), published {self.counts['published']} line states, "
             f"simulated {self.sim.time:.3f} s, skipped {self.skipped_total:.3f} s of input, "
-            f"peak rod-tip force {self.peak_tip_force:.4g} N (input stamp "
-            f"{self.peak_tip_force_stamp:.3f} s), "
+            f"peak rod-tip force {self.peak_tip_force:.4g} N{peak_at}, "
             f"{self.counts['solver_failures']} solver failures, {self.counts['resets']} resets"
             f"{recording}"
         )

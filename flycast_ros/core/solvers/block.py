@@ -67,8 +67,10 @@ def _factorise(A, B, C0, Cl, W, piv, final, final_piv):  # pragma: no cover - co
                 w[_TIP + i, k] = A[j, i, k]
                 w[_TIP + i, _N + k] = B[j, i, k]
         for k in range(_N):
-            # The pivot search and the updates without branches on the data (the same
-            # choices and values; 30 % faster: mispredicted branches cost most).
+            # The pivot search and the updates without branches on the data, whose
+            # mispredictions cost most here (the same pivots, the first of equal
+            # magnitudes, and for finite entries the same values:
+            # benchmarks/block_kernels.py).
             p, largest = k, abs(w[k, k])
             for i in range(k + 1, _TIP + _N):
                 a = abs(w[i, k])
@@ -127,7 +129,7 @@ def _solve(R, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cover - c
             b[_TIP + i] = R[j, i]
         w = W[j]
         for k in range(_N):
-            p = piv[j, k]  # swapped even when p == k: a branch here costs more
+            p = piv[j, k]  # swapped even when p == k: a branch here cost more
             pivot = b[p]
             b[p] = b[k]
             b[k] = pivot
@@ -155,7 +157,7 @@ def _solve(R, r0, rl, W, piv, final, final_piv, top, z):  # pragma: no cover - c
         w = W[j]
         # Each sum in the order its terms become known (node j + 1's first unknown, solved
         # last, last; then node j's from its last), so that only one multiply-add of each
-        # waits for the unknown solved just before: 13 % faster than in index order.
+        # waits for the unknown solved just before (benchmarks/block_kernels.py).
         for k in range(_N):
             acc = top[j, k]
             for m in range(_N - 1, -1, -1):

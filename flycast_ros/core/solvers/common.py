@@ -103,19 +103,18 @@ def interval_residual(model: LineModel, y: np.ndarray, td: TimeDerivatives, jaco
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def apply_update(y, dy, max_theta_step, floors, y_new):  # pragma: no cover - compiled
-    """y_new = y - dy [nn, 6] (all three C-contiguous), dy scaled down so that no node turns
-    by more than ``max_theta_step`` (rad); returns the largest turn of dy (rad, before
-    scaling) and the relative change (66) of y_new from y (NaN or inf when dy is not finite).
-    The update runs over the flat arrays: a fifth faster than by node and component."""
+    """y_new = y - dy [nn, 6], dy scaled down so that no node turns by more than
+    ``max_theta_step`` (rad); returns the largest turn of dy (rad, before scaling) and the
+    relative change (66) of y_new from y (NaN or inf when dy is not finite)."""
     turn = 0.0
     for j in range(y.shape[0]):
         a = abs(dy[j, THETA])
         if not a <= turn:
             turn = a
     scale = max_theta_step / turn if turn > max_theta_step else 1.0
-    flat_y, flat_dy, flat_new = y.reshape(-1), dy.reshape(-1), y_new.reshape(-1)
-    for i in range(flat_y.shape[0]):
-        flat_new[i] = flat_y[i] - scale * flat_dy[i]
+    for j in range(y.shape[0]):
+        for p in range(y.shape[1]):
+            y_new[j, p] = y[j, p] - scale * dy[j, p]
     return turn, relative_change(y_new, y, floors)
 
 
