@@ -18,11 +18,11 @@ flycast_node:
     # time. It is a preview: before the stop the line is within a few cm of the converged
     # cast, but after it the loop is 1.6 m off at 0.94 s (benchmarks/results/
     # accuracy_cost.md; converged answers need Hermite-Simpson at ds 2 cm and
-    # generalised-alpha on 0.4 ms steps, about 0.8x real time: flycast_sim's defaults).
+    # generalised-alpha on 0.4 ms steps, about 1.1x real time: flycast_sim's defaults).
     # A finer preview, 23 cm off at 0.94 s: -p scenario.solver.discretisation:=hermite_simpson
     # -p scenario.solver.time_scheme:=generalized_alpha -p scenario.schedule.dt:=0.001
     # -p step_budget:=0.8. On a 2-core machine whether it keeps the lag target depends on the
-    # machine's state (lag p99 12.6-14.0 ms on a fast state, 29-73 ms on slow ones, against
+    # machine's state (lag p99 12.6-17.8 ms on fast states, 29-73 ms on slow ones, against
     # 50: benchmarks/results/node_e2e_alpha_preview.md); on the soak's casts in quick
     # succession it skipped no input on a fast state and 0.4-0.8 % on slower ones, with a
     # solver failure each (benchmarks/results/soak_alpha_preview.md).
