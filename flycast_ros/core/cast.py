@@ -10,7 +10,7 @@ import numpy as np
 
 from flycast_ros.core.model import F1
 from flycast_ros.core.rod_tip import RodTipMotion
-from flycast_ros.core.simulation import Simulator
+from flycast_ros.core.simulation import Simulator, paper_to_rep
 
 
 @dataclass(frozen=True)
@@ -74,20 +74,18 @@ def run_cast(
     if frame_times[-1] < duration - 1e-12:
         frame_times = np.append(frame_times, duration)
     frames: dict[str, list] = {k: [] for k in _FRAME}
-    steps: dict[str, list] = {k: [] for k in ("t", "dt", "it", "re", "fa", "tt", "ft", "tv", "fv")}
+    # One row of scalars a step: t, dt, iterations, retries, factorisations, the end tensions
+    # and the ends' inertial velocities in the paper frame, converted once after the cast
+    # (cheaper, step by step, than a list per field and a frame conversion a step).
+    steps: list[tuple] = []
     times = []
     wall0 = time.perf_counter()
     for t_frame in frame_times:
         while sim.time < t_frame - 1e-12:
             rep = sim.step(rod_tip, t_frame)
-            tip_v, fly_v = sim.end_velocities()
-            for key, value in zip(
-                steps,
-                (rep.t, rep.dt, rep.iterations, rep.retries, rep.factorizations,
-                 sim.y[0, F1], sim.y[-1, F1], tip_v, fly_v),
-                strict=True,
-            ):  # fmt: skip
-                steps[key].append(value)
+            v, y = sim.history.velocity, sim.y
+            steps.append((rep.t, rep.dt, rep.iterations, rep.retries, rep.factorizations,
+                          y[0, F1], y[-1, F1], v[0, 0], v[0, 1], v[-1, 0], v[-1, 1]))  # fmt: skip
         snap = sim.snapshot()
         times.append(snap.t)
         for key in _FRAME:
@@ -95,18 +93,19 @@ def run_cast(
         if progress is not None:
             progress(snap.t)
     wall = time.perf_counter() - wall0
+    table = np.array(steps, dtype=float).reshape(-1, 11)
     return CastResult(
         t=np.array(times),
         s=sim.model.grid.s.copy(),
         **{k: np.array(v) for k, v in frames.items()},
-        step_t=np.array(steps["t"]),
-        step_dt=np.array(steps["dt"]),
-        step_iterations=np.array(steps["it"], dtype=int),
-        step_retries=np.array(steps["re"], dtype=int),
-        step_factorizations=np.array(steps["fa"], dtype=int),
-        step_tip_tension=np.array(steps["tt"]),
-        step_fly_tension=np.array(steps["ft"]),
-        step_tip_velocity=np.array(steps["tv"]).reshape(-1, 2),
-        step_fly_velocity=np.array(steps["fv"]).reshape(-1, 2),
+        step_t=table[:, 0].copy(),
+        step_dt=table[:, 1].copy(),
+        step_iterations=table[:, 2].astype(int),
+        step_retries=table[:, 3].astype(int),
+        step_factorizations=table[:, 4].astype(int),
+        step_tip_tension=table[:, 5].copy(),
+        step_fly_tension=table[:, 6].copy(),
+        step_tip_velocity=paper_to_rep(table[:, 7:9]),
+        step_fly_velocity=paper_to_rep(table[:, 9:11]),
         wall_time=wall,
     )
