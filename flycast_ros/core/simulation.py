@@ -66,8 +66,8 @@ def _extrapolate(y, rate, curvature, h, last_dt):  # pragma: no cover - compiled
 def _next_level(y, y_solved, fraction, dt, rate, last_dt):  # pragma: no cover - compiled
     """The step's end y [nn, 6] from the solution at ``fraction`` of a step of ``dt`` s (the
     straight line through y and it), and the new divided differences (rate, curvature) of
-    :func:`_extrapolate`, in new arrays (compiled: one pass, no temporaries; multiplied by
-    reciprocals: divisions took most of its time)."""
+    :func:`_extrapolate`, in new arrays (compiled: one pass, no temporaries, and reciprocals
+    taken once instead of a division per entry)."""
     y_next, rate_next, curvature_next = np.empty_like(y), np.empty_like(y), np.empty_like(y)
     inv_fraction, inv_dt, inv_span = 1.0 / fraction, 1.0 / dt, 1.0 / (dt + last_dt)
     for j in range(y.shape[0]):

@@ -152,8 +152,8 @@ def _alpha_rates(c, k, theta, rate_of_theta, theta_t, theta_tt, velocity,
 def _alpha_advance(inv_af, inv_gdt, dt, z_n, rate_n, z_f):  # pragma: no cover - compiled
     """z and its rate at level n + 1 from level n (z_n, rate_n) and the state z_f at alpha_f,
     one value each: the extrapolation ``z_n + (z_f - z_n) / alpha_f`` and the scheme's rate
-    update, by the reciprocals ``inv_af`` = 1 / alpha_f and ``inv_gdt`` = 1 / (gamma dt)
-    (divisions took most of the kernel's time)."""
+    update, by the reciprocals ``inv_af`` = 1 / alpha_f and ``inv_gdt`` = 1 / (gamma dt),
+    taken once by the caller instead of two divisions per value."""
     z_next = z_n + (z_f - z_n) * inv_af
     return z_next, rate_n + (z_next - z_n - dt * rate_n) * inv_gdt
 
