@@ -26,6 +26,18 @@ CANDIDATE = {"solver.ds": 0.02, "solver.discretisation": "hermite_simpson",
 """Target 1's cheapest setting within 2 cm and 5 % (benchmarks/results/accuracy_cost.md)."""
 
 
+def step_after(scenario, at: float) -> tuple:
+    """The scenario's simulator after its steps up to ``at`` s, and its next step's inputs as
+    the simulator hands them to the solver: (simulator, time rates, rod-tip velocity [2] in
+    the paper frame, Newton's first guess [nn, 6])."""
+    from flycast_ros.config.scenario import build_simulator
+
+    sim = build_simulator(scenario)
+    sim.advance_to(at, scenario.rod_tip)
+    td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, sim.next_dt(scenario.rod_tip))
+    return sim, td, v_tip, guess
+
+
 def machine() -> str:
     """One line naming the machine and the thread setting."""
     cpu = platform.processor() or platform.machine()

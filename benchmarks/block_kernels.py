@@ -23,7 +23,7 @@ import _common  # noqa: F401  (one core, before numpy)
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from flycast_ros.config.scenario import build_simulator, load_scenario  # noqa: E402
+from flycast_ros.config.scenario import load_scenario  # noqa: E402
 from flycast_ros.core.model import fly_condition, rod_tip_condition  # noqa: E402
 from flycast_ros.core.solvers import block  # noqa: E402
 from flycast_ros.core.solvers.common import cached_workspace  # noqa: E402
@@ -47,9 +47,7 @@ def step_blocks(at: float):
     """Jacobian blocks A, B, end conditions C0, Cl, residuals R, r0, rl of the candidate's
     step after ``at`` s, at Newton's first guess."""
     scenario = load_scenario(_common.BENCHMARK, _common.CANDIDATE)
-    sim = build_simulator(scenario)
-    sim.advance_to(at, scenario.rod_tip)
-    td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, sim.next_dt(scenario.rod_tip))
+    sim, td, v_tip, guess = _common.step_after(scenario, at)
     model, solver = sim.model, sim.solver
     ws = cached_workspace(solver.workspace_type(), guess.shape[0])
     rates = (td.c, td.omega_const, td.alpha_const, td.accel_const)

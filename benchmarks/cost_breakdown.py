@@ -86,9 +86,7 @@ def best_time(call: Callable[[int], None], batch: int, repeat: int) -> float:
 def piece_times(scenario: Scenario, at: float, repeat: int) -> dict[str, float]:
     """Wall time (s) of a chord iteration and an iteration on a fresh Jacobian on the step
     after ``at`` s, and of the step around the solve (see the module docstring)."""
-    sim = build_simulator(scenario)
-    sim.advance_to(at, scenario.rod_tip)
-    td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, sim.next_dt(scenario.rod_tip))
+    sim, td, v_tip, guess = _common.step_after(scenario, at)
     solver, model = sim.solver, sim.model
     ws = cached_workspace(solver.workspace_type(), guess.shape[0])
     args = (solver.discretisation.name == "hermite_simpson", guess,
