@@ -1,6 +1,6 @@
 """Accuracy against cost of the benchmark cast, both solvers, over ds, time step and scheme.
 
-    .venv/bin/python benchmarks/accuracy_cost.py [--quick] [--out FILE]
+    .venv/bin/python benchmarks/accuracy_cost.py [--quick] [--fresh] [--repeat N] [--out FILE]
 
 Method
 ------
@@ -10,9 +10,11 @@ Method
    coarser rungs of the ladder (twice the ds, twice the dt) estimate the reference's own
    error: with second order in ds and dt, the finest rung's error is about a third of its
    difference from each.
-2. Candidates (:data:`CANDIDATES`, ``--quick`` a few of them): each run once, in this process,
-   on one core, after the kernels are compiled; wall time of the stepping only
-   (:func:`flycast_ros.core.cast.run_cast`), real-time factor = 1.13 s / wall.
+2. Candidates (:data:`CANDIDATES`, ``--quick`` a few of them): each run in this process, on
+   one core, after the kernels are compiled, ``--repeat`` times one after another (once by
+   default); wall time of the stepping only (:func:`flycast_ros.core.cast.run_cast`), the
+   least of the repeats (the machine's load only ever adds time), real-time factor =
+   1.13 s / wall.
 3. Errors against the reference, as issue 5 defines them:
    - position: the largest distance between the candidate's line and the reference's,
      matched by arc length, at the Figure 7 times (0.65 ... 1.13 s);
@@ -98,10 +100,11 @@ CANDIDATES = (
        for rho in (0.4, 0.5, 0.6, 0.7)]
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.5), **_fixed(dt)} for dt in (4.5e-4, 2e-4)]
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.5), **_fixed(4e-4), "solver.tolerance": tol}
-       for tol in (1e-4, 0.05)]  # Newton tolerances (66) about the default 1e-3: the earlier
-    # default and the paper's
+       for tol in (1e-4, 0.01, 0.05)]  # Newton tolerances (66) about the default 1e-3: the
+    # earlier default, ten times it, the paper's
     + [{"solver.ds": 0.02, **_HS, **_alpha(0.6), **_fixed(dt)} for dt in (4.5e-4, 5e-4, 2e-4)]
-    + [{"solver.ds": 0.025, **_HS, **_alpha(0.6), **_fixed(4e-4)}]
+    + [{"solver.ds": 0.025, **_HS, **_alpha(rho), **_fixed(4e-4)} for rho in (0.6, 0.7)]
+    + [{"solver.ds": 0.0225, **_HS, **_alpha(rho), **_fixed(4e-4)} for rho in (0.5, 0.6)]
     + [{"solver.ds": ds, **_HS, **_alpha(0.5), **_fixed(1e-3)} for ds in (0.05, 0.04)]
     + [{"solver.ds": 0.05, **_alpha(0.5), **_fixed(0.005)}]  # node.yaml with this scheme
 )  # fmt: skip
@@ -128,23 +131,30 @@ def tag(settings: dict) -> str:
     return "_".join(f"{k.split('.')[-1]}-{v}" for k, v in sorted(full.items()))
 
 
-def run(settings: dict, fresh: bool = False) -> dict | None:
-    """The cast's arrays at ``settings`` (cached), with 'wall' (s); None if a step failed."""
+def run(settings: dict, fresh: bool = False, repeat: int = 1) -> dict | None:
+    """The cast's arrays at ``settings`` (cached), with 'wall_time' (s): the least of
+    ``repeat`` casts run one after another (every one of them the same cast; 'wall_runs'
+    holds them all); None if a step failed."""
     path = CACHE / f"{tag(settings)}.npz"
     if path.exists() and not fresh:
         return dict(np.load(path))
     scenario = load_scenario(_common.BENCHMARK, settings)
-    sim = build_simulator(scenario)
-    try:
-        result = run_cast(sim, scenario.rod_tip, DURATION, scenario.get("output.interval"))
-    except SolverFailure as exc:
-        print(f"  {tag(settings)}: {exc}")
-        return None
+    walls = []
+    for _ in range(repeat):
+        sim = build_simulator(scenario)
+        try:
+            result = run_cast(sim, scenario.rod_tip, DURATION, scenario.get("output.interval"))
+        except SolverFailure as exc:
+            print(f"  {tag(settings)}: {exc}")
+            return None
+        walls.append(result.wall_time)
     nodes = sim.solver.discretisation.n_nodes(sim.model.n_nodes)  # unknowns' nodes, no midpoints
-    data = result.arrays() | {"nodes": np.array(nodes)}
+    data = result.arrays() | {"nodes": np.array(nodes), "wall_time": np.array(min(walls)),
+                              "wall_runs": np.array(walls)}  # fmt: skip
     CACHE.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(path, **data)
-    print(f"  ran {tag(settings)}: {result.wall_time:.2f} s wall, {result.step_t.size} steps")
+    runs = ", ".join(f"{w:.2f}" for w in walls)
+    print(f"  ran {tag(settings)}: {runs} s wall, {result.step_t.size} steps")
     return data
 
 
@@ -304,6 +314,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="two candidates only")
     parser.add_argument("--fresh", action="store_true", help="rerun cached candidates")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="time each candidate run by the least wall time of this many casts",
+    )
     parser.add_argument("--out", default="accuracy_cost.md")
     args = parser.parse_args()
     run({"solver.ds": 0.5, "duration": 0.01}, fresh=True)  # compile the kernels first
@@ -329,7 +345,7 @@ def main() -> None:
     candidates = candidates + [{**SOLVER_CHECK, "solver.method": m} for m in SOLVERS]
     rows = []
     for settings in candidates:
-        data = run(settings, fresh=args.fresh)
+        data = run(settings, fresh=args.fresh, repeat=args.repeat)
         if data is None:
             rows.append((np.inf, describe(settings), "-", "-", "failed", "-", "-", "-", "-", "-",
                          "-", False))  # fmt: skip

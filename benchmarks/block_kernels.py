@@ -5,11 +5,11 @@ timed in one process on the same step.
 
 Both revisions' ``_factorise`` and ``_solve`` (``flycast_ros/core/solvers/block.py``, the
 earlier one read with ``git show``) are compiled here afresh, without numba's cache, so
-neither runs a cached copy (README, Performance). Their inputs are the Jacobian blocks of
-target 1's candidate on the step after ``--at`` s (Hermite-Simpson, 251 nodes). Each kernel
-is timed in batches of 100 calls, the two revisions alternating, ``--repeat`` batches each;
-the table gives the best batch's mean per call. It also checks that both choose the same
-pivots and factors and how far their solutions differ. Writes
+neither runs a cached copy (docs/performance.md, What made it faster). Their inputs are the
+Jacobian blocks of target 1's candidate on the step after ``--at`` s (Hermite-Simpson, 251
+nodes). Each kernel is timed in batches of 100 calls, the two revisions alternating,
+``--repeat`` batches each; the table gives the best batch's mean per call. It also checks
+that both choose the same pivots and factors and how far their solutions differ. Writes
 benchmarks/results/block_kernels.md.
 """
 

@@ -9,9 +9,10 @@ temporary git worktree; each run is a fresh interpreter that casts once for 10 m
 kernels loaded from numba's cache) and then times the whole cast (run_cast: the stepping
 only); the pairs alternate which tree runs first. Before the timed runs each tree casts once
 untimed, so that every timed run loads its kernels from the cache: code just compiled in the
-same process can run at another speed than the same code loaded from the cache (README,
-Performance). Settings: target 1's candidate (``_common.CANDIDATE``) unless overridden.
-Prints the table and writes it to benchmarks/results/side_by_side.md.
+same process can run at another speed than the same code loaded from the cache
+(docs/performance.md, What made it faster). Settings: target 1's candidate
+(``_common.CANDIDATE``) unless overridden. Prints the table and writes it to
+benchmarks/results/side_by_side.md.
 """
 
 from __future__ import annotations

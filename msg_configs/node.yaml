@@ -18,7 +18,7 @@ flycast_node:
     # time. It is a preview: before the stop the line is within a few cm of the converged
     # cast, but after it the loop is 1.6 m off at 0.94 s (benchmarks/results/
     # accuracy_cost.md; converged answers need Hermite-Simpson at ds 2 cm and
-    # generalised-alpha on 0.4 ms steps, about 1.1x real time: flycast_sim's defaults).
+    # generalised-alpha on 0.4 ms steps, 1.1-1.4x real time: flycast_sim's defaults).
     # A finer preview, 23 cm off at 0.94 s: -p scenario.solver.discretisation:=hermite_simpson
     # -p scenario.solver.time_scheme:=generalized_alpha -p scenario.schedule.dt:=0.001
     # -p step_budget:=0.8. On a 2-core machine whether it keeps the lag target depends on the
