@@ -310,6 +310,19 @@ def _reference_section(ladder: list[dict], banded_ref: dict) -> list[str]:
     return lines
 
 
+def _spread_lines(spreads: list[tuple[float, str]]) -> list[str]:
+    """How much slower each candidate's slowest repeat was than its fastest, summed up:
+    the machine's load, which the table's least of the repeats leaves out."""
+    if not spreads:
+        return []
+    values = np.array([v for v, _ in spreads])
+    worst, name = max(spreads)
+    return ["", f"Repeats: of the {len(spreads)} candidates cast more than once in this run, "
+            f"the slowest cast of a candidate was a median {100 * np.median(values):.1f} % "
+            f"slower than its fastest, {100 * np.percentile(values, 90):.0f} % or less for nine "
+            f"in ten, at most {100 * worst:.0f} % ({name})."]  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="two candidates only")
@@ -343,9 +356,12 @@ def main() -> None:
                               + [(describe(s), run(s)) for s in CHATTER_EXTRA])  # fmt: skip
     candidates = QUICK if args.quick else CANDIDATES
     candidates = candidates + [{**SOLVER_CHECK, "solver.method": m} for m in SOLVERS]
-    rows = []
+    rows, spreads = [], []
     for settings in candidates:
         data = run(settings, fresh=args.fresh, repeat=args.repeat)
+        if data is not None and data.get("wall_runs", np.zeros(1)).size > 1:
+            spreads.append((float(np.max(data["wall_runs"]) / data["wall_time"] - 1.0),
+                            describe(settings)))  # fmt: skip
         if data is None:
             rows.append((np.inf, describe(settings), "-", "-", "failed", "-", "-", "-", "-", "-",
                          "-", False))  # fmt: skip
@@ -379,6 +395,7 @@ def main() -> None:
                      "(target >= 3).")  # fmt: skip
     else:
         lines.append("No candidate meets 2 cm and 5 % up to 0.95 s.")
+    lines += _spread_lines(spreads)
     text = "\n".join(lines) + "\n"
     print(text)
     _common.write(args.out, "Accuracy against cost (issue 5, target 1)", text)

@@ -80,8 +80,8 @@ class LineModel:
         can be reused from call to call.
         """
         jac = J is not None
-        rhs_nodes(y, td.c, td.omega_const, td.alpha_const, td.accel_const, *self.section_arrays,
-                  F, J if jac else _NO_JACOBIAN, jac)  # fmt: skip
+        rhs_nodes(0, 1, y, td.c, td.omega_const, td.alpha_const, td.accel_const,
+                  *self.section_arrays, F, J if jac else _NO_JACOBIAN, jac)  # fmt: skip
 
     @property
     def section_arrays(self) -> tuple[np.ndarray, ...]:
@@ -172,10 +172,13 @@ def inertial_velocity(y, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def rhs_nodes(y, c, omega_const, alpha_const, accel_const, mu, ej, ejs, rot, k_t, k_n, w, F, J,
-              jacobian):  # fmt: skip
-    """Eqs. (21)-(31) node by node: F [nn, 6] and, if ``jacobian``, the pattern entries of
-    J [nn, 6, 6] (compiled: one pass over the nodes, no temporaries).
+def rhs_nodes(first, step, y, c, omega_const, alpha_const, accel_const, mu, ej, ejs, rot, k_t,
+              k_n, w, F, J, jacobian):  # fmt: skip
+    """Eqs. (21)-(31) node by node at the nodes ``first``, ``first + step``, ... : F [nn, 6]
+    and, if ``jacobian``, the pattern entries of J [nn, 6, 6] there (compiled: one pass over
+    those nodes, no temporaries). Hermite-Simpson evaluates its nodes and its midpoints
+    apart (step 2) on the whole arrays: on strided views of them the same arithmetic took
+    1.2x as long, 1.1x with J (benchmarks/results/evaluate_kernels.md).
 
     y [nn, 6]; c (1/s) and omega_const, alpha_const [nn], accel_const [nn, 2] of
     :class:`~flycast_ros.core.time_scheme.TimeDerivatives`; per node [nn]: mu mass per
@@ -183,7 +186,7 @@ def rhs_nodes(y, c, omega_const, alpha_const, accel_const, mu, ej, ejs, rot, k_t
     inertia (kg m), k_t and k_n the drag factors of (28, 29) (kg/m^2), w the weight per
     length (N/m).
     """
-    for j in range(y.shape[0]):
+    for j in range(first, y.shape[0], step):
         v1, v2, theta, kappa, f1, f2 = y[j, 0], y[j, 1], y[j, 2], y[j, 3], y[j, 4], y[j, 5]
         sin, cos = np.sin(theta), np.cos(theta)
         # Local components of the history part of the inertial acceleration, L @ accel_const.

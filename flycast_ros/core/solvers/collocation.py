@@ -140,7 +140,7 @@ def box_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J,
     """F (and J) of :func:`~flycast_ros.core.model.rhs_nodes` at every node, then
     :func:`box_system`: one compiled call per evaluation (the rates and section arrays as
     rhs_nodes takes them)."""
-    rhs_nodes(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, jacobian)
+    rhs_nodes(0, 1, y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, jacobian)
     box_system(y, F, J, h, R, A, B, jacobian)
 
 
@@ -150,12 +150,9 @@ def simpson_evaluate(y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F
     """F (and J) at the nodes (even points), the midpoints placed from them
     (:func:`simpson_midpoints`), F (and J) there, then :func:`simpson_system`: one compiled
     call per evaluation (arguments as :func:`box_evaluate`, on all 2 nn - 1 points)."""
-    n, m = slice(0, None, 2), slice(1, None, 2)
-    rhs_nodes(y[n], c, omega[n], alpha[n], accel[n], mu[n], ej[n], ejs[n], rot[n], k_t[n],
-              k_n[n], w[n], F[n], J[n], jacobian)  # fmt: skip
+    rhs_nodes(0, 2, y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, jacobian)
     simpson_midpoints(y, F, h)
-    rhs_nodes(y[m], c, omega[m], alpha[m], accel[m], mu[m], ej[m], ejs[m], rot[m], k_t[m],
-              k_n[m], w[m], F[m], J[m], jacobian)  # fmt: skip
+    rhs_nodes(1, 2, y, c, omega, alpha, accel, mu, ej, ejs, rot, k_t, k_n, w, F, J, jacobian)
     simpson_system(y, F, J, h, R, A, B, jacobian)
 
 
