@@ -8,6 +8,9 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"  # before numpy is imported anywhere: measure on one core
 
 import platform  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,6 +39,20 @@ def step_after(scenario, at: float) -> tuple:
     sim.advance_to(at, scenario.rod_tip)
     td, v_tip, guess, _, _ = sim.step_inputs(scenario.rod_tip, sim.next_dt(scenario.rod_tip))
     return sim, td, v_tip, guess
+
+
+def source_at(revision: str, path: str) -> str:
+    """The text of the repository's file ``path`` at git ``revision``."""
+    return subprocess.run(["git", "show", f"{revision}:{path}"], cwd=ROOT, capture_output=True,
+                          text=True, check=True).stdout  # fmt: skip
+
+
+def mean_per_call(call: Callable[[], object], calls: int) -> float:
+    """Mean wall time (s) of ``call()`` over ``calls`` calls in a row (one batch)."""
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        call()
+    return (time.perf_counter() - t0) / calls
 
 
 def machine() -> str:

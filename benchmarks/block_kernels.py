@@ -16,8 +16,6 @@ benchmarks/results/block_kernels.md.
 from __future__ import annotations
 
 import argparse
-import subprocess
-import time
 
 import _common  # noqa: F401  (one core, before numpy)
 import numba  # noqa: E402
@@ -78,14 +76,6 @@ def bound(kernels: dict, A, B, c0, cl, R, r0, rl) -> tuple[dict, tuple, np.ndarr
     return {"_factorise": factorise, "_solve": solve}, factors, z
 
 
-def best_batch(call, batch: int = 100) -> float:
-    """Mean wall time (s) per call over one batch."""
-    t0 = time.perf_counter()
-    for _ in range(batch):
-        call()
-    return (time.perf_counter() - t0) / batch
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", default="22be722")
@@ -93,8 +83,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=40)
     parser.add_argument("--out", default="block_kernels.md")
     args = parser.parse_args()
-    base_source = subprocess.run(["git", "show", f"{args.base}:{SOURCE}"], cwd=_common.ROOT,
-                                 capture_output=True, text=True, check=True).stdout  # fmt: skip
+    base_source = _common.source_at(args.base, SOURCE)
     this_source = (_common.ROOT / SOURCE).read_text()
     revisions = {args.base: compiled_kernels(base_source), THIS: compiled_kernels(this_source)}
     inputs = step_blocks(args.at)
@@ -104,7 +93,8 @@ def main() -> None:
     for _ in range(args.repeat):  # alternating: both see the same machine states
         for name, (calls, _, _) in runs.items():
             for kernel in KERNELS:
-                times[name][kernel] = min(times[name][kernel], best_batch(calls[kernel]))
+                batch = _common.mean_per_call(calls[kernel], 100)
+                times[name][kernel] = min(times[name][kernel], batch)
     (_, base_factors, base_z), (_, factors, z) = runs[args.base], runs[THIS]
     same = all(np.array_equal(a, b) for a, b in zip(base_factors, factors, strict=True))
     difference = np.max(np.abs(base_z - z)) / np.max(np.abs(base_z))

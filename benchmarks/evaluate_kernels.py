@@ -16,8 +16,7 @@ residual and blocks bit for bit. Writes benchmarks/results/evaluate_kernels.md.
 from __future__ import annotations
 
 import argparse
-import subprocess
-import time
+from functools import partial
 
 import _common  # noqa: F401  (one core, before numpy)
 import numba  # noqa: E402
@@ -65,14 +64,6 @@ def bound(evaluate, scenario, at: float):
     return call, out
 
 
-def batch(call, jacobian: bool) -> float:
-    """Mean wall time (s) per call over one batch."""
-    t0 = time.perf_counter()
-    for _ in range(BATCH):
-        call(jacobian)
-    return (time.perf_counter() - t0) / BATCH
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", default="038b1f5")
@@ -81,16 +72,13 @@ def main() -> None:
     parser.add_argument("--out", default="evaluate_kernels.md")
     args = parser.parse_args()
 
-    def base_source(path: str) -> str:
-        return subprocess.run(["git", "show", f"{args.base}:{path}"], cwd=_common.ROOT,
-                              capture_output=True, text=True, check=True).stdout  # fmt: skip
-
     def this_source(path: str) -> str:
         return (_common.ROOT / path).read_text()
 
     scenario = load_scenario(_common.BENCHMARK, _common.CANDIDATE)
     runs = {name: bound(compiled_evaluate(read), scenario, args.at)
-            for name, read in ((args.base, base_source), (THIS, this_source))}  # fmt: skip
+            for name, read in ((args.base, partial(_common.source_at, args.base)),
+                               (THIS, this_source))}  # fmt: skip
     for jacobian in (False, True):
         for call, _ in runs.values():
             call(jacobian)  # compiled before timing
@@ -100,7 +88,8 @@ def main() -> None:
     for _ in range(args.repeat):  # alternating: both see the same machine states
         for jacobian in (False, True):
             for name, (call, _) in runs.items():
-                times[name, jacobian].append(batch(call, jacobian))
+                times[name, jacobian].append(_common.mean_per_call(partial(call, jacobian),
+                                                                   BATCH))  # fmt: skip
     rows = []
     for jacobian, label in ((False, "residual"), (True, "residual and Jacobian blocks")):
         before, now = (np.array(times[name, jacobian]) for name in runs)
