@@ -11,7 +11,9 @@ only); the pairs alternate which tree runs first. Before the timed runs each tre
 untimed, so that every timed run loads its kernels from the cache: code just compiled in the
 same process can run at another speed than the same code loaded from the cache
 (docs/performance.md, What made it faster). Settings: target 1's candidate
-(``_common.CANDIDATE``) unless overridden. Prints the table and writes it to
+(``_common.CANDIDATE``) unless overridden. The speed-up is given three ways: by the
+medians, by the best runs, and by the pairs (run i of both trees, back to back), with how
+many pairs this checkout won. Prints the table and writes it to
 benchmarks/results/side_by_side.md.
 """
 
@@ -102,12 +104,17 @@ def main() -> None:
         r["wall"] for r in new_runs
     )
     ratio_best = min(r["wall"] for r in base_runs) / min(r["wall"] for r in new_runs)
+    # Run i of each tree ran back to back: the pair's ratio leaves out the drift between pairs.
+    pairs = [a["wall"] / b["wall"] for a, b in zip(base_runs, new_runs, strict=True)]
+    faster = sum(ratio > 1.0 for ratio in pairs)
     same = all(a["iterations"] == b["iterations"] for a, b in zip(base_runs, new_runs, strict=True))
     text = (
         f"{_common.machine()}.\n\nBenchmark cast ({_common.BENCHMARK.name}) with "
         f"{settings}; {args.runs} runs of each, alternating (ABBA).\n\n" + "\n".join(rows) + "\n\n"
         f"Speed-up of this checkout over {rev}: {ratio_median:.2f}x by the medians, "
-        f"{ratio_best:.2f}x by the best runs. Newton iterations "
+        f"{ratio_best:.2f}x by the best runs; by the pairs (run i of each, back to back) "
+        f"{statistics.median(pairs):.2f}x, the median of {', '.join(f'{r:.2f}' for r in pairs)}: "
+        f"faster in {faster} of {len(pairs)}. Newton iterations "
         f"{'the same' if same else 'differ'} in both.\n"
     )
     print(text)
