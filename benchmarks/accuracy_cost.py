@@ -106,6 +106,7 @@ CANDIDATES = (
     + [{"solver.ds": 0.025, **_HS, **_alpha(rho), **_fixed(4e-4)} for rho in (0.6, 0.7)]
     + [{"solver.ds": 0.0225, **_HS, **_alpha(rho), **_fixed(4e-4)} for rho in (0.5, 0.6)]
     + [{"solver.ds": ds, **_HS, **_alpha(0.5), **_fixed(1e-3)} for ds in (0.05, 0.04)]
+    + [{"solver.ds": 0.05, **_HS, **_alpha(0.5), **_fixed(2e-3)}]  # a middle live preview
     + [{"solver.ds": 0.05, **_alpha(0.5), **_fixed(0.005)}]  # node.yaml with this scheme
 )  # fmt: skip
 QUICK = [{"solver.ds": 0.02, **_BDF2, **_ADAPTIVE},
@@ -317,7 +318,8 @@ def _spread_lines(spreads: list[tuple[float, str]]) -> list[str]:
         return []
     values = np.array([v for v, _ in spreads])
     worst, name = max(spreads)
-    return ["", f"Repeats: of the {len(spreads)} candidates cast more than once in this run, "
+    return ["", f"Repeats: of the {len(spreads)} candidates cast more than once (by the runs "
+            "that made their cache files), "
             f"the slowest cast of a candidate was a median {100 * np.median(values):.1f} % "
             f"slower than its fastest, {100 * np.percentile(values, 90):.0f} % or less for nine "
             f"in ten, at most {100 * worst:.0f} % ({name})."]  # fmt: skip
