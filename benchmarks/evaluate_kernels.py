@@ -48,10 +48,10 @@ def compiled_evaluate(read) -> numba.core.registry.CPUDispatcher:
     return namespace["simpson_evaluate"]
 
 
-def bound(evaluate, scenario, at: float):
-    """``evaluate`` bound to the step after ``at`` s and buffers of its own: (the call, taking
-    ``jacobian``; the buffers y, F, J, R, A, B it writes)."""
-    sim, td, _, guess = _common.step_after(scenario, at)
+def bound(evaluate, step: tuple):
+    """``evaluate`` bound to ``step`` (:func:`_common.step_after`'s) and buffers of its own:
+    (the call, taking ``jacobian``; the buffers y, F, J, R, A, B it writes)."""
+    sim, td, _, guess = step
     y, nn = guess.copy(), (guess.shape[0] + 1) // 2
     out = (y, np.empty_like(y), np.zeros(y.shape + (6,)), np.empty((nn - 1, 6)),
            np.empty((nn - 1, 6, 6)), np.empty((nn - 1, 6, 6)))  # fmt: skip
@@ -75,8 +75,8 @@ def main() -> None:
     def this_source(path: str) -> str:
         return (_common.ROOT / path).read_text()
 
-    scenario = load_scenario(_common.BENCHMARK, _common.CANDIDATE)
-    runs = {name: bound(compiled_evaluate(read), scenario, args.at)
+    step = _common.step_after(load_scenario(_common.BENCHMARK, _common.CANDIDATE), args.at)
+    runs = {name: bound(compiled_evaluate(read), step)
             for name, read in ((args.base, partial(_common.source_at, args.base)),
                                (THIS, this_source))}  # fmt: skip
     for jacobian in (False, True):

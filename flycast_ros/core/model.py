@@ -178,7 +178,7 @@ def rhs_nodes(first, step, y, c, omega_const, alpha_const, accel_const, mu, ej, 
     and, if ``jacobian``, the pattern entries of J [nn, 6, 6] there (compiled: one pass over
     those nodes, no temporaries). Hermite-Simpson evaluates its nodes and its midpoints
     apart (step 2) on the whole arrays: on strided views of them the same arithmetic took
-    1.2x as long, 1.1x with J (benchmarks/results/evaluate_kernels.md).
+    1.2x as long, 1.1x with J, by the best batches (benchmarks/results/evaluate_kernels.md).
 
     y [nn, 6]; c (1/s) and omega_const, alpha_const [nn], accel_const [nn, 2] of
     :class:`~flycast_ros.core.time_scheme.TimeDerivatives`; per node [nn]: mu mass per
