@@ -47,6 +47,23 @@ def source_at(revision: str, path: str) -> str:
                           text=True, check=True).stdout  # fmt: skip
 
 
+def compile_functions(source: str, names: tuple[str, ...], namespace: dict) -> dict:
+    """The functions ``names`` of a module's ``source`` text (each from its ``def`` to the
+    next decorator, class or the end), run in ``namespace`` (which must hold what they use)
+    and compiled there by numba without its cache, as the package's kernels are: an earlier
+    revision's kernels beside this checkout's in one process. Returns ``namespace``."""
+    import numba
+
+    for name in names:
+        start = source.index(f"def {name}(")
+        ends = [source.find(mark, start) for mark in ("\n@", "\nclass ")]
+        end = min([i for i in ends if i > 0], default=len(source))
+        exec(source[start:end], namespace)  # noqa: S102 - the repository's own kernels
+    for name in names:
+        namespace[name] = numba.njit(nogil=True, error_model="numpy")(namespace[name])
+    return namespace
+
+
 def mean_per_call(call: Callable[[], object], calls: int) -> float:
     """Mean wall time (s) of ``call()`` over ``calls`` calls in a row (one batch)."""
     t0 = time.perf_counter()

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 
 import _common  # noqa: F401  (one core, before numpy)
-import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from flycast_ros.config.scenario import load_scenario  # noqa: E402
@@ -34,11 +33,8 @@ THIS = "this checkout"
 def compiled_kernels(source: str) -> dict:
     """``_factorise`` and ``_solve`` of a block.py source text, compiled without the cache."""
     namespace = {"np": np, "_TIP": block._TIP, "_N": block._N}
-    for name in KERNELS:
-        start = source.index(f"def {name}(")
-        end = source.index("@numba.njit", start)
-        exec(source[start:end], namespace)  # noqa: S102 - the repository's own kernels
-    return {name: numba.njit(nogil=True, error_model="numpy")(namespace[name]) for name in KERNELS}
+    compiled = _common.compile_functions(source, KERNELS, namespace)
+    return {name: compiled[name] for name in KERNELS}
 
 
 def step_blocks(at: float):

@@ -19,7 +19,6 @@ import argparse
 from functools import partial
 
 import _common  # noqa: F401  (one core, before numpy)
-import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
 from flycast_ros.config.scenario import load_scenario  # noqa: E402
@@ -33,18 +32,12 @@ THIS = "this checkout"
 BATCH = 200
 
 
-def compiled_evaluate(read) -> numba.core.registry.CPUDispatcher:
+def compiled_evaluate(read):
     """``simpson_evaluate`` and its callees from the sources ``read(path)`` returns, compiled
-    without the cache (each function's text runs to the next decorator, class or the end)."""
+    without the cache (:func:`_common.compile_functions`)."""
     namespace = {"np": np} | {name: getattr(collocation, name) for name in CONSTANTS}
     for path, names in SOURCES.items():
-        source = read(path)
-        for name in names:
-            start = source.index(f"def {name}(")
-            ends = [source.find(mark, start) for mark in ("\n@", "\nclass ")]
-            end = min([i for i in ends if i > 0], default=len(source))
-            exec(source[start:end], namespace)  # noqa: S102 - the repository's own kernels
-            namespace[name] = numba.njit(nogil=True, error_model="numpy")(namespace[name])
+        _common.compile_functions(read(path), names, namespace)
     return namespace["simpson_evaluate"]
 
 
