@@ -155,9 +155,10 @@ def esdirk_step(sim, rod_tip, st: _State, dt: float, a: np.ndarray, counts: Coun
     st.y_before, st.dt_before, st.y, st.t = st.y, dt, y, st.t + dt
 
 
-def probe(scenario, a: np.ndarray, dt: float) -> tuple[dict, float, Counts, int]:
+def probe(scenario, a: np.ndarray, dt: float, wrap=None) -> tuple[dict, float, Counts, int]:
     """The cast to END on steps of ``dt`` with tableau ``a``: accuracy_cost's arrays, wall
-    time (s), counts, steps."""
+    time (s), counts, steps. ``wrap``, if given, replaces the simulator's solver by
+    ``wrap(solver)`` for the ESDIRK steps (newton_work.py's capped Newton loop)."""
     sim = build_simulator(scenario)
     rod_tip, disc, ds = scenario.rod_tip, sim.solver.discretisation, sim.model.grid.ds
     rest_tension = sim.y[None, :, F1].copy()  # the frame at t = 0, as run_cast's first
@@ -165,6 +166,8 @@ def probe(scenario, a: np.ndarray, dt: float) -> tuple[dict, float, Counts, int]
     sim.step(rod_tip, t_max=dt)  # from rest, as the simulator starts (backward Euler)
     # no level before the first: the first guess is the first level itself
     st = _State(sim.time, sim.history, sim.y.copy(), sim.y.copy(), dt, sim.tip_position.copy())
+    if wrap is not None:
+        sim.solver = wrap(sim.solver)
     counts, steps = Counts(), 1
     frames_t, xz, step_t, step_tension = [], [], [st.t], [st.y[0, F1]]
     for frame in np.arange(1, int(round(END / FRAME)) + 1) * FRAME:
