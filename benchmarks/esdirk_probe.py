@@ -40,7 +40,9 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import _common
 import accuracy_cost as ac
@@ -155,7 +157,8 @@ def esdirk_step(sim, rod_tip, st: _State, dt: float, a: np.ndarray, counts: Coun
     st.y_before, st.dt_before, st.y, st.t = st.y, dt, y, st.t + dt
 
 
-def probe(scenario, a: np.ndarray, dt: float, wrap=None) -> tuple[dict, float, Counts, int]:
+def probe(scenario, a: np.ndarray, dt: float,
+          wrap: Callable[[Any], Any] | None = None) -> tuple[dict, float, Counts, int]:  # fmt: skip
     """The cast to END on steps of ``dt`` with tableau ``a``: accuracy_cost's arrays, wall
     time (s), counts, steps. ``wrap``, if given, replaces the simulator's solver by
     ``wrap(solver)`` for the ESDIRK steps (newton_work.py's capped Newton loop)."""
