@@ -126,7 +126,8 @@ def _label(iterations: int | None, every: int) -> str:
     if iterations is None:
         return "the package's Newton loop (tolerance 1e-3)"
     jacobian = "every solve" if every == 1 else f"every {every} solves"
-    return f"at most {iterations}, a fresh Jacobian {jacobian}"
+    rule = " and where the rule asks" if iterations > 2 and every > 1 else ""
+    return f"at most {iterations}, a fresh Jacobian {jacobian}{rule}"
 
 
 def _unconverged(solver: Any) -> str:
