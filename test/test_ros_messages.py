@@ -1,4 +1,5 @@
-"""Message builders of flycast_ros.ros.messages (no DDS: messages are only constructed)."""
+"""Message builders of flycast_ros.ros.messages (no DDS: messages are only constructed, and
+the marker's bytes read back by rmw's deserialiser)."""
 
 from __future__ import annotations
 
@@ -9,8 +10,10 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Point
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import PointField
-from std_msgs.msg import Header
+from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker
 
 from flycast_ros.core.simulation import LineSnapshot
@@ -54,9 +57,14 @@ def test_colour_scale_fixed_points() -> None:
         colours.tension_colours(np.zeros(2), full_scale=0.0)
 
 
+def marker(*args, **kwargs) -> Marker:
+    """:func:`m.line_marker`'s bytes read back as rmw deserialises them."""
+    return deserialize_message(m.line_marker(*args, **kwargs), Marker)
+
+
 def test_marker_layout() -> None:
     snap = make_snapshot()
-    msg = m.line_marker(snap, header(), width=0.02, full_scale=2.0)
+    msg = marker(snap, header(), width=0.02, full_scale=2.0)
     assert msg.type == Marker.LINE_STRIP and msg.action == Marker.ADD
     assert msg.header.frame_id == "cast" and msg.header.stamp.sec == 12
     assert len(msg.points) == len(msg.colors) == snap.s.size
@@ -68,6 +76,29 @@ def test_marker_layout() -> None:
     got = np.array([[c.r, c.g, c.b] for c in msg.colors])
     np.testing.assert_allclose(got, expected, rtol=1e-6)
     assert any(t < 0 for t in snap.tension)  # the colour of compression is exercised
+
+
+@pytest.mark.parametrize("n", [2, 501])
+@pytest.mark.parametrize("frame_id", ["cast", "world_frame"])
+def test_marker_bytes_are_rmws(n: int, frame_id: str) -> None:
+    """The hand-written serialisation is the message rmw would serialise, field for field
+    (padding bytes aside, which rmw leaves unset: equal lengths and an equal message read
+    back). The two frame ids put the points' float64 data 4 bytes apart modulo 8, so both
+    cases of their alignment padding are exercised."""
+    snap = make_snapshot(n=n)
+    h = Header(stamp=Time(sec=7, nanosec=123), frame_id=frame_id)
+    data = m.line_marker(snap, h, width=0.03, full_scale=2.0, ns="ns", marker_id=4)
+    expected = Marker(header=h, ns="ns", id=4, type=Marker.LINE_STRIP, action=Marker.ADD)
+    expected.pose.orientation.w = 1.0
+    expected.scale.x = 0.03
+    expected.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+    xz = zip(snap.x, snap.z, strict=True)
+    expected.points = [Point(x=float(x), y=0.0, z=float(z)) for x, z in xz]
+    rgb = colours.tension_colours(snap.tension, 2.0).astype(np.float32)  # float32 fields
+    expected.colors = [ColorRGBA(r=float(r), g=float(g), b=float(b), a=1.0) for r, g, b in rgb]
+    assert data[:4] == serialize_message(expected)[:4]  # the encapsulation header
+    assert len(data) == len(serialize_message(expected))
+    assert deserialize_message(data, Marker) == expected
 
 
 def test_state_cloud_round_trip() -> None:
@@ -92,8 +123,7 @@ def test_axis_map_applies_to_all_outputs() -> None:
     cloud = m.cloud_to_array(m.line_state_cloud(snap, header(), axes))
     np.testing.assert_allclose(cloud["y"], -snap.x, rtol=1e-6)
     np.testing.assert_array_equal(cloud["x"], 0.0)
-    marker = m.line_marker(snap, header(), axes)
-    assert marker.points[2].y == pytest.approx(-snap.x[2])
+    assert marker(snap, header(), axes).points[2].y == pytest.approx(-snap.x[2])
     w = m.rod_tip_wrench(snap, header(), axes)
     assert (w.wrench.force.x, w.wrench.force.y, w.wrench.force.z) == pytest.approx((0, -0.7, -0.2))
 
@@ -141,4 +171,4 @@ def test_real_core_snapshot_builds_messages() -> None:
     cloud = m.cloud_to_array(m.line_state_cloud(snap, header()))
     assert cloud.size == snap.s.size
     np.testing.assert_allclose(cloud["tension"], snap.tension, rtol=1e-5, atol=1e-6)
-    assert len(m.line_marker(snap, header()).points) == snap.s.size
+    assert len(marker(snap, header()).points) == snap.s.size

@@ -8,18 +8,20 @@ Frames: the core's line lives in the cast plane, REP-103 (x forward, z up), orig
 rod tip's start. An :class:`~flycast_ros.live.tip_input.AxisMap` places that plane in the
 published frame (by default cast-plane x -> frame x, cast-plane z -> frame z, y = 0).
 
-``line/marker`` is coloured by tension on the fixed scale of :mod:`flycast_ros.viz.colours`.
+``line/marker`` is coloured by tension on the fixed scale of :mod:`flycast_ros.viz.colours`
+and built as bytes (:class:`_Cdr`), the others as message objects.
 """
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterable, Mapping
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import PointCloud2, PointField
-from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 from visualization_msgs.msg import Marker
 
 from flycast_ros.core.loop import LoopState
@@ -43,6 +45,55 @@ cast's first input). NaN where undefined: no loop, no speed yet, not turned over
 Definitions: :mod:`flycast_ros.core.loop`."""
 
 
+class _Cdr:
+    """A message's bytes as rmw serialises it (``rclpy.serialization.serialize_message``):
+    the encapsulation header of little-endian plain CDR, then every primitive aligned to
+    its size from the start of what follows the header; strings as a uint32 length (the
+    terminating NUL included), the bytes and a NUL; sequences as a uint32 count and the
+    elements. Written here for ``line/marker``, whose hundreds of points and colours cost
+    milliseconds as Python message objects (benchmarks/results/marker_cost.md)."""
+
+    HEADER = b"\x00\x01\x00\x00"
+
+    def __init__(self) -> None:
+        self._parts: list[bytes] = [self.HEADER]
+        self._size = 0  # bytes after the header
+
+    def _add(self, align: int, data: bytes) -> None:
+        pad = -self._size % align
+        self._parts.append(bytes(pad) + data)
+        self._size += pad + len(data)
+
+    def put(self, fmt: str, *values: float) -> None:
+        """Primitives of one size, e.g. ``"<iI"`` or ``"<3d"`` (little-endian)."""
+        self._add(struct.calcsize("<" + fmt[-1]), struct.pack(fmt, *values))
+
+    def string(self, text: str) -> None:
+        """A string (UTF-8)."""
+        data = text.encode() + b"\x00"
+        self.put("<I", len(data))
+        self._add(1, data)
+
+    def sequence(self, rows: np.ndarray) -> None:
+        """A sequence of structs of one primitive type: ``rows`` [n, fields] of a
+        little-endian dtype (n = 0: an empty sequence)."""
+        self.put("<I", rows.shape[0])
+        if rows.shape[0]:
+            self._add(rows.dtype.itemsize, np.ascontiguousarray(rows).tobytes())
+
+    def header(self, msg: Header) -> None:
+        """A ``std_msgs/Header``."""
+        self.put("<iI", msg.stamp.sec, msg.stamp.nanosec)
+        self.string(msg.frame_id)
+
+    def bytes(self) -> bytes:
+        return b"".join(self._parts)
+
+
+_NO_BYTES = np.zeros((0, 1), dtype="<u1")
+_NO_UV = np.zeros((0, 2), dtype="<f4")
+
+
 def line_marker(
     snap: LineSnapshot,
     header: Header,
@@ -52,27 +103,40 @@ def line_marker(
     full_scale: float = TENSION_FULL_SCALE,
     ns: str = "flycast_line",
     marker_id: int = 0,
-) -> Marker:
-    """``visualization_msgs/Marker`` LINE_STRIP through the nodes, coloured by tension.
+) -> bytes:
+    """``visualization_msgs/Marker`` LINE_STRIP through the nodes, coloured by tension,
+    serialised (``Publisher.publish`` takes the bytes; ``deserialize_message(data, Marker)``
+    gives the message).
 
-    ``width`` is the drawn line width (m). One point and one colour per node.
+    ``width`` is the drawn line width (m). One point and one colour per node; identity pose,
+    white base colour, no lifetime, not frame-locked, the other fields empty.
     """
     axes = axes or AxisMap()
-    pts = axes.to_frame(snap.x, snap.z)
-    rgb = tension_colours(snap.tension, full_scale)
-    m = Marker()
-    m.header = header
-    m.ns = ns
-    m.id = marker_id
-    m.type = Marker.LINE_STRIP
-    m.action = Marker.ADD
-    m.pose.orientation.w = 1.0
-    m.scale.x = float(width)
-    m.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
-    m.frame_locked = False
-    m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in pts]
-    m.colors = [ColorRGBA(r=float(c[0]), g=float(c[1]), b=float(c[2]), a=1.0) for c in rgb]
-    return m
+    points = axes.to_frame(snap.x, snap.z).astype("<f8")
+    colours = np.ones((points.shape[0], 4), dtype="<f4")
+    colours[:, :3] = tension_colours(snap.tension, full_scale)
+    w = _Cdr()
+    w.header(header)
+    w.string(ns)
+    w.put("<3i", marker_id, Marker.LINE_STRIP, Marker.ADD)
+    w.put("<7d", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # pose: position, orientation
+    w.put("<3d", float(width), 0.0, 0.0)  # scale
+    w.put("<4f", 1.0, 1.0, 1.0, 1.0)  # color
+    w.put("<iI", 0, 0)  # lifetime
+    w.put("<?", False)  # frame_locked
+    w.sequence(points)
+    w.sequence(colours)
+    w.string("")  # texture_resource
+    w.header(Header())  # texture: sensor_msgs/CompressedImage (header, format, data)
+    w.string("")
+    w.sequence(_NO_BYTES)
+    w.sequence(_NO_UV)  # uv_coordinates
+    w.string("")  # text
+    w.string("")  # mesh_resource
+    w.string("")  # mesh_file: visualization_msgs/MeshFile (filename, data)
+    w.sequence(_NO_BYTES)
+    w.put("<?", False)  # mesh_use_embedded_materials
+    return w.bytes()
 
 
 def state_dtype() -> np.dtype:
