@@ -25,7 +25,9 @@ flycast_node:
     # machine's state (lag p99 12.6-17.8 ms on fast states, 29-73 ms on slow ones, against
     # 50: benchmarks/results/node_e2e_alpha_preview.md); on the soak's casts in quick
     # succession it skipped no input on a fast state and 0.4-0.8 % on slower ones, with a
-    # solver failure each (benchmarks/results/soak_alpha_preview.md). Between the two, 56 cm
+    # solver failure each; in the latest run on a slow state none, but one violent cast's
+    # snap still failed a step and reset the line (benchmarks/results/
+    # soak_alpha_preview.md). Between the two, 56 cm
     # off: the finer preview with -p scenario.schedule.dt:=0.002 (step_budget 0.6): lag p99
     # 24.2 ms on the benchmark bag, but 0.9 % of the soak's input skipped
     # (benchmarks/results/node_e2e_preview_2ms.md, soak_preview_2ms.md).
