@@ -86,7 +86,8 @@ class _Cdr:
         self.put("<iI", msg.stamp.sec, msg.stamp.nanosec)
         self.string(msg.frame_id)
 
-    def bytes(self) -> bytes:
+    def serialised(self) -> bytes:
+        """The message written so far, header included."""
         return b"".join(self._parts)
 
 
@@ -136,7 +137,7 @@ def line_marker(
     w.string("")  # mesh_file: visualization_msgs/MeshFile (filename, data)
     w.sequence(_NO_BYTES)
     w.put("<?", False)  # mesh_use_embedded_materials
-    return w.bytes()
+    return w.serialised()
 
 
 def state_dtype() -> np.dtype:
