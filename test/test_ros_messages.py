@@ -96,8 +96,9 @@ def test_marker_bytes_are_rmws(n: int, frame_id: str) -> None:
     expected.points = [Point(x=float(x), y=0.0, z=float(z)) for x, z in xz]
     rgb = colours.tension_colours(snap.tension, 2.0).astype(np.float32)  # float32 fields
     expected.colors = [ColorRGBA(r=float(r), g=float(g), b=float(b), a=1.0) for r, g, b in rgb]
-    assert data[:4] == serialize_message(expected)[:4]  # the encapsulation header
-    assert len(data) == len(serialize_message(expected))
+    rmws = serialize_message(expected)
+    assert data[:4] == rmws[:4]  # the encapsulation header
+    assert len(data) == len(rmws)
     assert deserialize_message(data, Marker) == expected
 
 
