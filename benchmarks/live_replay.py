@@ -2,7 +2,7 @@
 policy and the solver's faults, deterministic and without DDS.
 
     .venv/bin/python benchmarks/live_replay.py --cost 0.0006 [--set NAME:=VALUE ...]
-        [--seconds 300] [--seed 6] [--out live_replay.md]
+        [--seconds 300] [--seed 6] [--until SECONDS] [--json FILE] [--out live_replay.md]
 
 The input is the soak's plan (``soak.make_plan``: randomised forward casts at 500 Hz with
 NaN samples, reordered samples and gaps), offered to LiveCast tick by tick at the node's
@@ -20,6 +20,7 @@ with the largest rod-tip force, and writes the table to benchmarks/results/ (``-
 from __future__ import annotations
 
 import argparse
+import json
 import time
 import types
 from pathlib import Path
@@ -62,10 +63,12 @@ class QuietLog:
         self.errors.append(message)
 
 
-def replay(params: dict, seconds: float, seed: int, cost: float) -> dict:
-    """Run the plan through LiveCast; returns counts, the failures' messages and every
-    accepted step's (plan time s, dt s, retries, rod-tip force N); plan time is the input
-    time less the plan's first stamp (simulation time restarts at a reset)."""
+def replay(params: dict, seconds: float, seed: int, cost: float,
+           until: float | None = None) -> dict:  # fmt: skip
+    """Run the plan of ``seconds`` through LiveCast, up to ``until`` s of it (None: all);
+    returns counts, the failures' messages and every accepted step's (plan time s, dt s,
+    retries, rod-tip force N); plan time is the input time less the plan's first stamp
+    (simulation time restarts at a reset)."""
     settings = validate_settings(params)
     clock = FakeClock(cost)
     sim = warmed_up(build_simulator(load_node_scenario(settings)))
@@ -92,7 +95,8 @@ def replay(params: dict, seconds: float, seed: int, cost: float) -> dict:
     live_cast.time = types.SimpleNamespace(perf_counter=clock.perf_counter,
                                            monotonic=clock.perf_counter)  # fmt: skip
     try:
-        while tick / rate <= seconds + 0.5:
+        end = seconds + 0.5 if until is None else until
+        while tick / rate <= end:
             now = tick / rate
             clock.now = max(clock.now, now)
             while k < n and plan["send_time"][k] <= now:
@@ -112,13 +116,25 @@ def main() -> None:
     parser.add_argument("--cost", type=float, required=True, help="s of fake time per attempt")
     parser.add_argument("--seconds", type=float, default=300.0)
     parser.add_argument("--seed", type=int, default=6)
+    parser.add_argument(
+        "--until",
+        type=float,
+        default=None,
+        help="stop after this many s of the plan (default: all of it)",
+    )
+    parser.add_argument("--json", type=Path, default=None, help="also write the counts here")
     parser.add_argument("--params", type=Path, default=soak.DEFAULT_PARAMS)
     parser.add_argument("--set", dest="sets", action="append", default=[])
     parser.add_argument("--out", default="live_replay.md")
     args = parser.parse_args()
     params = node_e2e.node_parameters(args.params, args.sets)
-    result = replay(params, args.seconds, args.seed, args.cost)
+    result = replay(params, args.seconds, args.seed, args.cost, args.until)
     steps, counts = result["steps"], result["counts"]
+    if args.json:
+        args.json.write_text(json.dumps({
+            "counts": counts, "skipped": result["skipped"], "errors": result["errors"],
+            "peak_force": result["peak_force"], "largest_step_force": float(steps[:, 3].max()),
+            "retries": int(steps[:, 2].sum())}))  # fmt: skip
     top = steps[np.argsort(steps[:, 3])[::-1][:8]] if steps.size else steps
     rows = ["| quantity | value |", "|---|---|",
             f"| fake cost per solver attempt | {args.cost * 1e3:.3f} ms |",
@@ -129,9 +145,10 @@ def main() -> None:
             f"| largest rod-tip force of any step | {steps[:, 3].max():.1f} N |"]  # fmt: skip
     worst = ["| plan time (s) | dt (s) | retries | rod-tip force (N) |", "|---|---|---|---|"]
     worst += [f"| {t:.5f} | {dt:.2e} | {int(r)} | {f:.1f} |" for t, dt, r, f in top]
+    part = "" if args.until is None else f", the first {args.until:g} s of it"
     text = (
         f"{_common.machine()}.\n\nThe soak's plan (seed {args.seed}, {args.seconds:.0f} s of "
-        f"input) into LiveCast on a fake clock; node parameters: {args.params.name} with "
+        f"input{part}) into LiveCast on a fake clock; node parameters: {args.params.name} with "
         f"{args.sets or 'no --set'}.\n\n" + "\n".join(rows) + "\n\nThe steps with the largest "
         "rod-tip force:\n\n"
         + "\n".join(worst)

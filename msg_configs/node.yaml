@@ -19,18 +19,19 @@ flycast_node:
     # cast, but after it the loop is 1.6 m off at 0.94 s (benchmarks/results/
     # accuracy_cost.md; converged answers need Hermite-Simpson at ds 2 cm and
     # generalised-alpha on 0.4 ms steps, 1.1-1.4x real time: flycast_sim's defaults).
-    # A finer preview, 23 cm off at 0.94 s: -p scenario.solver.discretisation:=hermite_simpson
-    # -p scenario.solver.time_scheme:=generalized_alpha -p scenario.schedule.dt:=0.001
-    # -p step_budget:=0.8. On a 2-core machine whether it keeps the lag target depends on the
-    # machine's state (lag p99 12.6-17.8 ms on fast states, 29-73 ms on slow ones, against
-    # 50: benchmarks/results/node_e2e_alpha_preview.md); on the soak's casts in quick
-    # succession it skipped no input on a fast state and 0.4-0.8 % on slower ones, with a
-    # solver failure each; in the latest run on a slow state none, but one violent cast's
-    # snap still failed a step and reset the line (benchmarks/results/
-    # soak_alpha_preview.md). Between the two, 56 cm
-    # off: the finer preview with -p scenario.schedule.dt:=0.002 (step_budget 0.6): lag p99
-    # 24.2 ms on the benchmark bag, but 0.9 % of the soak's input skipped
-    # (benchmarks/results/node_e2e_preview_2ms.md, soak_preview_2ms.md).
+    # A finer preview, 29 cm off at 0.94 s: -p scenario.solver.discretisation:=hermite_simpson
+    # -p scenario.solver.time_scheme:=generalized_alpha -p scenario.solver.rho_infinity:=0.3
+    # -p scenario.schedule.dt:=0.001 -p step_budget:=0.8. On the benchmark bag lag p99
+    # 19-21 ms (the solver alone at 2.6-2.8x; benchmarks/results/node_e2e_alpha03_preview.md);
+    # on the soak's casts no input skipped and no failure (soak_alpha03_preview.md). Whether
+    # it keeps the lag target depends on the machine's state: with rho_infinity 0.5, at the
+    # same cost, lag p99 was 12.6-43 ms on most states and 67 ms on the slowest, and 0.4-0.8 %
+    # of the soak's input was skipped on slow ones (node_e2e_alpha_preview.md); rho_infinity
+    # 0.5 is also 23 cm off, but one violent cast's snap fails a step on it and resets the
+    # line (soak_alpha_preview.md, live_replay_alpha03_preview.md). Between the two, 56 cm
+    # off: the finer preview with rho_infinity 0.5 and -p scenario.schedule.dt:=0.002
+    # (step_budget 0.6): lag p99 24.2 ms on the benchmark bag, but 0.9 % of the soak's input
+    # skipped (benchmarks/results/node_e2e_preview_2ms.md, soak_preview_2ms.md).
     # When the solver cannot keep pace the node skips input (see max_lag below).
     scenario:
       solver: {ds: 0.05}
