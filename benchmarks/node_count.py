@@ -84,7 +84,8 @@ def main() -> None:
     run_cast(build_simulator(scenario), scenario.rod_tip, 0.01, 0.01)  # load the kernels
     best = least_casts(args.ds, args.repeat)
     duration = scenario.duration
-    base = best[args.ds[0]][0].wall_time
+    base_cast = best[args.ds[0]][0]
+    base = base_cast.wall_time
     rows, points, per_step = [], [], []
     for ds in args.ds:
         cast, in_newton = best[ds]
@@ -100,7 +101,7 @@ def main() -> None:
             f"{(cast.wall_time - in_newton) * us:.0f} | {base / cast.wall_time:.2f} |"
         )
     slope, fixed = np.polyfit(points, per_step, 1)
-    steps0 = best[args.ds[0]][0].step_t.size
+    steps0 = base_cast.step_t.size
     needed = 1e6 * duration / (TARGET_FACTOR * steps0)
     ref = ac.run(ac.REFERENCE_LADDER[-1])
     graded = []

@@ -27,8 +27,8 @@ flycast_node:
     # it keeps the lag target depends on the machine's state: with rho_infinity 0.5, at the
     # same cost, lag p99 was 12.6-43 ms on most states and 67 ms on the slowest, and 0.4-0.8 %
     # of the soak's input was skipped on slow ones (node_e2e_alpha_preview.md); rho_infinity
-    # 0.5 is also 23 cm off, but one violent cast's snap fails a step on it and resets the
-    # line (soak_alpha_preview.md, live_replay_alpha03_preview.md). Between the two, 56 cm
+    # 0.5 is 23 cm off, but one violent cast's snap fails a step on it and resets the line
+    # (soak_alpha_preview.md, live_replay_alpha03_preview.md). Between the two, 56 cm
     # off: the finer preview with rho_infinity 0.5 and -p scenario.schedule.dt:=0.002
     # (step_budget 0.6): lag p99 24.2 ms on the benchmark bag, but 0.9 % of the soak's input
     # skipped (benchmarks/results/node_e2e_preview_2ms.md, soak_preview_2ms.md).
