@@ -36,6 +36,10 @@ from flycast_ros.live import cast as live_cast
 from flycast_ros.live.cast import LiveCast, warmed_up
 from flycast_ros.ros.params import load_node_scenario, validate_settings
 
+SOLVER_KEYS = ("solver.discretisation", "solver.time_scheme", "solver.rho_infinity",
+               "solver.ds", "schedule.type", "schedule.dt")  # fmt: skip
+"""The scenario settings a replay reports (``--json``): what the node parameters made of it."""
+
 
 class FakeClock:
     """perf_counter for LiveCast: the tick's time, plus ``cost`` s per solver attempt."""
@@ -71,7 +75,8 @@ def replay(params: dict, seconds: float, seed: int, cost: float,
     (simulation time restarts at a reset)."""
     settings = validate_settings(params)
     clock = FakeClock(cost)
-    sim = warmed_up(build_simulator(load_node_scenario(settings)))
+    scenario = load_node_scenario(settings)
+    sim = warmed_up(build_simulator(scenario))
     steps: list[tuple[float, float, int, float]] = []
     take_step = sim.step
 
@@ -95,7 +100,7 @@ def replay(params: dict, seconds: float, seed: int, cost: float,
     live_cast.time = types.SimpleNamespace(perf_counter=clock.perf_counter,
                                            monotonic=clock.perf_counter)  # fmt: skip
     try:
-        end = seconds + 0.5 if until is None else until
+        end = seconds + 0.5 if until is None else min(until, seconds + 0.5)
         while tick / rate <= end:
             now = tick / rate
             clock.now = max(clock.now, now)
@@ -107,8 +112,10 @@ def replay(params: dict, seconds: float, seed: int, cost: float,
             tick += 1
     finally:
         live_cast.time = time
+    solver = {key: scenario.get(key) for key in SOLVER_KEYS}
     return {"counts": dict(live.counts), "skipped": live.skipped_total, "errors": log.errors,
-            "peak_force": live.peak_tip_force, "steps": np.array(steps)}  # fmt: skip
+            "peak_force": live.peak_tip_force, "steps": np.array(steps).reshape(-1, 4),
+            "solver": solver}  # fmt: skip
 
 
 def main() -> None:
@@ -130,11 +137,13 @@ def main() -> None:
     params = node_e2e.node_parameters(args.params, args.sets)
     result = replay(params, args.seconds, args.seed, args.cost, args.until)
     steps, counts = result["steps"], result["counts"]
+    largest = float(steps[:, 3].max()) if steps.size else 0.0
     if args.json:
         args.json.write_text(json.dumps({
             "counts": counts, "skipped": result["skipped"], "errors": result["errors"],
-            "peak_force": result["peak_force"], "largest_step_force": float(steps[:, 3].max()),
-            "retries": int(steps[:, 2].sum())}))  # fmt: skip
+            "peak_force": result["peak_force"], "largest_step_force": largest,
+            "retries": int(steps[:, 2].sum()), "solver": result["solver"],
+            "last_plan_time": float(steps[-1, 0]) if steps.size else None}))  # fmt: skip
     top = steps[np.argsort(steps[:, 3])[::-1][:8]] if steps.size else steps
     rows = ["| quantity | value |", "|---|---|",
             f"| fake cost per solver attempt | {args.cost * 1e3:.3f} ms |",
@@ -142,7 +151,7 @@ def main() -> None:
             f"| skips / skipped input | {counts['skips']} / {result['skipped']:.2f} s |",
             f"| solver failures / resets | {counts['solver_failures']} / {counts['resets']} |",
             f"| peak rod-tip force (published states) | {result['peak_force']:.1f} N |",
-            f"| largest rod-tip force of any step | {steps[:, 3].max():.1f} N |"]  # fmt: skip
+            f"| largest rod-tip force of any step | {largest:.1f} N |"]  # fmt: skip
     worst = ["| plan time (s) | dt (s) | retries | rod-tip force (N) |", "|---|---|---|---|"]
     worst += [f"| {t:.5f} | {dt:.2e} | {int(r)} | {f:.1f} |" for t, dt, r, f in top]
     part = "" if args.until is None else f", the first {args.until:g} s of it"

@@ -9,7 +9,8 @@ Target 1's candidate (``_common.CANDIDATE``) is cast over the whole 1.13 s at ea
 rounds, the order of the ds reversed every other round so that a drift of the machine's
 speed does not favour one end; each ds keeps its least wall time, with the time of that
 cast spent inside the compiled Newton loop (``cost_breakdown.timed_cast``). The wall time a
-step is fitted by least squares to a + b x points.
+step is fitted by least squares to a + b x points. The first ``--ds`` is the mesh the others
+and the graded mesh below are set against (the candidate's own 0.02 by default).
 
 Points count the midpoints (501 points are the 251 nodes of ``accuracy_cost.md`` at ds
 0.02). The coarser meshes are not accurate (ds 0.04 and coarser are 9 cm or more off in

@@ -25,10 +25,11 @@ flycast_node:
     # 19-21 ms (the solver alone at 2.6-2.8x; benchmarks/results/node_e2e_alpha03_preview.md);
     # on the soak's casts no input skipped and no failure (soak_alpha03_preview.md). Whether
     # it keeps the lag target depends on the machine's state: with rho_infinity 0.5, at the
-    # same cost, lag p99 was 12.6-43 ms on most states and 67 ms on the slowest, and 0.4-0.8 %
-    # of the soak's input was skipped on slow ones (node_e2e_alpha_preview.md); rho_infinity
-    # 0.5 is 23 cm off, but one violent cast's snap fails a step on it and resets the line
-    # (soak_alpha_preview.md, live_replay_alpha03_preview.md). Between the two, 56 cm
+    # same cost, lag p99 was 12.6-73 ms by the state, and 0.4-0.8 % of the soak's input was
+    # skipped on slow ones (node_e2e_alpha_preview.md); on the fake clock rho_infinity 0.3
+    # skips 2.4 % at 0.8 ms an attempt (live_replay_alpha03_preview.md). rho_infinity 0.5
+    # is 23 cm off, but in a soak on a slow state one violent cast's snap failed a step on
+    # it and reset the line (soak_alpha_preview.md). Between the two, 56 cm
     # off: the finer preview with rho_infinity 0.5 and -p scenario.schedule.dt:=0.002
     # (step_budget 0.6): lag p99 24.2 ms on the benchmark bag, but 0.9 % of the soak's input
     # skipped (benchmarks/results/node_e2e_preview_2ms.md, soak_preview_2ms.md).

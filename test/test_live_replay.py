@@ -17,10 +17,12 @@ FINER_PREVIEW = ("scenario.solver.discretisation:=hermite_simpson",
                  "step_budget:=0.8")  # fmt: skip
 """The finer preview as node.yaml and the README name it."""
 
-SNAP_FORCE_LIMIT = 20.0
-"""N. The soak's published rod-tip forces stay near 2-3 N; through the snap this preset's
-largest step is 6.6 N, while rho_infinity 0.5 climbs to 149-154 N on microsecond retries
-(benchmarks/results/live_replay_alpha_preview.md): the limit lies between the two."""
+SNAP_FORCE_LIMIT = 50.0
+"""N. The soak's published rod-tip forces stay near 2-3 N. Through the snap this preset's
+largest step is 6.6 N at this cost, and 24.4 N at 0.4 ms an attempt, where the ticks fall
+elsewhere in it (benchmarks/results/live_replay_alpha03_preview*.md); rho_infinity 0.5
+climbs to 149-154 N on microsecond retries (live_replay_alpha_preview.md). The limit lies
+between the two, with room for the spread of this preset's retries."""
 
 
 def test_finer_preview_passes_the_snap_of_the_soak_without_a_reset(tmp_path: Path) -> None:
@@ -30,7 +32,8 @@ def test_finer_preview_passes_the_snap_of_the_soak_without_a_reset(tmp_path: Pat
     size down to 16 us and resets the line, and on 1 ms steps it passes only on 1 us
     retries at 154 N (benchmarks/results/live_replay_preview_2ms.md). Asserted: no solver
     failure, no reset, no input skipped, and no step's rod-tip force above
-    :data:`SNAP_FORCE_LIMIT`; and that the plan reached the snap (input taken up to it)."""
+    :data:`SNAP_FORCE_LIMIT`; and, so that the pass is not vacuous, that the replay ran the
+    preset's settings and stepped the line past the snap."""
     numbers = tmp_path / "replay.json"
     sets = [arg for pair in (("--set", s) for s in FINER_PREVIEW) for arg in pair]
     proc = subprocess.run(
@@ -42,7 +45,11 @@ def test_finer_preview_passes_the_snap_of_the_soak_without_a_reset(tmp_path: Pat
     assert proc.returncode == 0, (proc.stdout, proc.stderr)
     result = json.loads(numbers.read_text())
     counts = result["counts"]
-    assert counts["received"] > 0.8 * 48.6 * 500  # input up to the snap (gaps: ~6 % of it)
+    assert result["solver"] == {"solver.discretisation": "hermite_simpson",
+                                "solver.time_scheme": "generalized_alpha",
+                                "solver.rho_infinity": 0.3, "solver.ds": 0.05,
+                                "schedule.type": "fixed", "schedule.dt": 0.001}  # fmt: skip
+    assert result["last_plan_time"] > 48.5  # the snap is at 48.15 s
     assert counts["solver_failures"] == 0 and counts["resets"] == 0, result["errors"]
     assert counts["skips"] == 0
     assert result["largest_step_force"] < SNAP_FORCE_LIMIT
