@@ -163,7 +163,7 @@ def probe(scenario, a: np.ndarray, dt: float,
     time (s), counts, steps. ``wrap``, if given, replaces the simulator's solver by
     ``wrap(solver)`` for the ESDIRK steps (newton_work.py's capped Newton loop)."""
     sim = build_simulator(scenario)
-    rod_tip, disc, ds = scenario.rod_tip, sim.solver.discretisation, sim.model.grid.ds
+    rod_tip, disc, h = scenario.rod_tip, sim.solver.discretisation, sim.model.grid.intervals
     rest_tension = sim.y[None, :, F1].copy()  # the frame at t = 0, as run_cast's first
     wall0 = time.perf_counter()
     sim.step(rod_tip, t_max=dt)  # from rest, as the simulator starts (backward Euler)
@@ -179,7 +179,7 @@ def probe(scenario, a: np.ndarray, dt: float,
             steps += 1
             step_t.append(st.t)
             step_tension.append(st.y[0, F1])
-        pos = paper_to_rep(st.tip_position + disc.positions(st.y[:, THETA], ds))
+        pos = paper_to_rep(st.tip_position + disc.positions(st.y[:, THETA], h))
         frames_t.append(st.t)
         xz.append(pos)
     wall = time.perf_counter() - wall0

@@ -34,21 +34,25 @@ BATCH = 200
 
 def compiled_evaluate(read):
     """``simpson_evaluate`` and its callees from the sources ``read(path)`` returns, compiled
-    without the cache (:func:`_common.compile_functions`)."""
+    without the cache (:func:`_common.compile_functions`), and whether they take the
+    intervals' lengths as an array (graded grids) rather than one float (before 2026-12-22)."""
     namespace = {"np": np} | {name: getattr(collocation, name) for name in CONSTANTS}
     for path, names in SOURCES.items():
         _common.compile_functions(read(path), names, namespace)
-    return namespace["simpson_evaluate"]
+    per_interval = "hj = h[j]" in read("flycast_ros/core/solvers/collocation.py")
+    return namespace["simpson_evaluate"], per_interval
 
 
-def bound(evaluate, step: tuple):
-    """``evaluate`` bound to ``step`` (:func:`_common.step_after`'s) and buffers of its own:
-    (the call, taking ``jacobian``; the buffers y, F, J, R, A, B it writes)."""
+def bound(compiled: tuple, step: tuple):
+    """:func:`compiled_evaluate`'s kernel bound to ``step`` (:func:`_common.step_after`'s) and
+    buffers of its own: (the call, taking ``jacobian``; the buffers y, F, J, R, A, B it writes)."""
+    evaluate, per_interval = compiled
     sim, td, _, guess = step
     y, nn = guess.copy(), (guess.shape[0] + 1) // 2
     out = (y, np.empty_like(y), np.zeros(y.shape + (6,)), np.empty((nn - 1, 6)),
            np.empty((nn - 1, 6, 6)), np.empty((nn - 1, 6, 6)))  # fmt: skip
     h = sim.solver.discretisation.interval(sim.model)
+    h = h if per_interval else float(h[0])
     rates = (td.c, td.omega_const, td.alpha_const, td.accel_const)
 
     def call(jacobian: bool) -> None:

@@ -8,6 +8,7 @@ line from its front, so arc length s = 0 at the rod tip is ``length`` metres fro
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -93,11 +94,12 @@ NO_FLY = Fly(mass=0.0, drag_coefficient=0.0, radius=0.0)
 
 @dataclass(frozen=True)
 class LineGrid:
-    """Section properties sampled on the points s_j = j ds, j = 0..N (s = 0 rod tip, s = l fly).
+    """Section properties sampled on the points s_0 = 0 < s_1 < ... < s_N = l (s = 0 rod tip,
+    s = l fly): uniformly, s_j = j ds, from :func:`make_grid`; graded, from :func:`grid_on`.
 
     Every array has shape [nn] with nn = N + 1. ``points_per_interval`` grid spacings make one
     interval of the discretisation in s (2: every other point is a midpoint, for
-    Hermite-Simpson collocation).
+    Hermite-Simpson collocation, which lies halfway along its interval).
     """
 
     s: np.ndarray  # arc length from the rod tip, m
@@ -109,10 +111,30 @@ class LineGrid:
     bending_stiffness_ds: np.ndarray  # (E J)' = E pi D^3 D' / 16, N m
     points_per_interval: int = 1
 
+    @cached_property
+    def uniform(self) -> bool:
+        """Whether the points are evenly spaced (to round-off)."""
+        gaps = np.diff(self.s)
+        return bool(np.ptp(gaps) <= 1e-9 * gaps.mean())
+
     @property
     def ds(self) -> float:
-        """Spacing of the points, m."""
+        """Spacing of the points (m) of a uniform grid; ValueError for a graded one (the box
+        solvers that march or band at one spacing need a uniform grid)."""
+        if not self.uniform:
+            raise ValueError("this grid's spacing varies: ds is defined on uniform grids only")
         return float(self.s[1] - self.s[0])
+
+    @cached_property
+    def intervals(self) -> np.ndarray:
+        """Lengths (m) [nn_nodes - 1] of the discretisation's intervals, each
+        ``points_per_interval`` grid spacings (on a uniform grid all ``points_per_interval``
+        ds, exactly as before graded grids existed)."""
+        per = self.points_per_interval
+        n = (self.s.shape[0] - 1) // per
+        if self.uniform:
+            return np.full(n, per * self.ds)
+        return self.s[per::per] - self.s[:-per:per]
 
     @property
     def length(self) -> float:
@@ -132,6 +154,28 @@ def make_grid(
     midpoint, for Hermite-Simpson collocation)."""
     n_intervals = max(2, int(np.ceil(length_m / ds_m - 1e-9))) * points_per_interval
     s = np.linspace(0.0, length_m, n_intervals + 1)
+    return grid_on(sections, length_m, s, material, points_per_interval)
+
+
+def grid_on(
+    sections: tuple[Section, ...],
+    length_m: float,
+    s: np.ndarray,
+    material: LineMaterial,
+    points_per_interval: int = 1,
+) -> LineGrid:
+    """The front ``length_m`` of the line sampled at the points ``s`` [nn] (m from the rod
+    tip, increasing from 0 to ``length_m``), each interval of ``points_per_interval`` of them
+    (2: the middle one at the interval's midpoint, for Hermite-Simpson collocation)."""
+    s = np.asarray(s, dtype=float)
+    if s[0] != 0.0 or abs(s[-1] - length_m) > 1e-12 * length_m or np.any(np.diff(s) <= 0):
+        raise ValueError("grid points must increase from 0 to the line's length")
+    if (s.shape[0] - 1) % points_per_interval:
+        raise ValueError(f"{s.shape[0]} points do not make intervals of {points_per_interval}")
+    if points_per_interval == 2 and np.any(
+        np.abs(s[1::2] - 0.5 * (s[:-2:2] + s[2::2])) > 1e-9 * (s[2::2] - s[:-2:2])
+    ):
+        raise ValueError("every interval's middle point must lie halfway along it")
     u = length_m - s  # distance from the front
     diameter = diameter_from_front(sections, u)
     eps = 1e-9 * length_m

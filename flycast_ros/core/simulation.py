@@ -81,6 +81,24 @@ def _next_level(y, y_solved, fraction, dt, rate, last_dt):  # pragma: no cover -
     return y_next, rate_next, curvature_next
 
 
+def _cubic_weights(s_old: np.ndarray, s_new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lagrange interpolation from the points s_old [n] to s_new [m] (both increasing, m):
+    for each new point the indices [m, k] of the k = min(4, n) consecutive old points around
+    it (shifted inwards at the ends) and their weights [m, k]. At an old point the weights
+    are exactly 1 and 0."""
+    n = s_old.shape[0]
+    k = min(4, n)
+    left = np.searchsorted(s_old, s_new, side="right") - 1
+    index = np.clip(left - (k - 1) // 2, 0, n - k)[:, None] + np.arange(k)
+    x = s_old[index]  # [m, k]
+    weights = np.ones_like(x)
+    for i in range(k):
+        for q in range(k):
+            if q != i:
+                weights[:, i] *= (s_new - x[:, q]) / (x[:, i] - x[:, q])
+    return index, weights
+
+
 class SolverFailure(RuntimeError):
     """A step could not be solved even after the allowed retries with smaller steps."""
 
@@ -328,10 +346,31 @@ class Simulator:
         self.time += dt
         self.last_dt, self.last_iterations = dt, attempt.result.iterations
 
+    def regrid(self, model: LineModel) -> None:
+        """Carry the line onto ``model``, the same line's model on other points in s (a mesh
+        graded to follow the loop, say): every per-point quantity of the state, the history
+        and the initial shape interpolated in s by the cubic through the four nearest old
+        points (fourth order, as Hermite-Simpson). Points both grids share keep their values
+        exactly; the next solve factorises afresh."""
+        s_old, s_new = self.model.grid.s, model.grid.s
+        if abs(s_new[-1] - s_old[-1]) > 1e-12 * s_old[-1]:
+            raise ValueError(f"a line of {s_new[-1]} m cannot take the state of {s_old[-1]} m")
+        index, weights = _cubic_weights(s_old, s_new)
+
+        def move(values: np.ndarray) -> np.ndarray:
+            return np.einsum("nk,nk...->n...", weights, values[index])
+
+        self.history = self.history.mapped(move)
+        self.y, self._y_rate, self._y_curvature = map(move, (self.y, self._y_rate,
+                                                             self._y_curvature))  # fmt: skip
+        self._initial_theta = move(self._initial_theta)
+        self.model = model
+
     def positions(self) -> np.ndarray:
         """Point positions [nn, 2] in the paper frame, integrated from theta as the solver's
         discretisation in s does."""
-        offsets = self.solver.discretisation.positions(self.y[:, THETA], self.model.grid.ds)
+        grid = self.model.grid
+        offsets = self.solver.discretisation.positions(self.y[:, THETA], grid.intervals)
         return self.tip_position + offsets
 
     def end_velocities(self) -> np.ndarray:

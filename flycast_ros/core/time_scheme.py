@@ -16,6 +16,7 @@ those affine maps to the model so that the model knows nothing of the scheme.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Protocol
@@ -84,6 +85,16 @@ class History:
             None if self.previous is None else self.previous.copy(),
             None if self.theta_rate is None else self.theta_rate.copy(),
         )
+
+    def mapped(self, move: Callable[[np.ndarray], np.ndarray]) -> History:
+        """This level and the one before it with every per-point array [nn, ...] replaced by
+        ``move(array)`` [nn', ...]: the history carried to other points in s."""
+        return History(
+            move(self.theta), move(self.theta_t), move(self.theta_tt), move(self.velocity),
+            move(self.acceleration), self.dt,
+            None if self.previous is None else self.previous.mapped(move),
+            None if self.theta_rate is None else move(self.theta_rate),
+        )  # fmt: skip
 
     def level_after(
         self, dt: float, td: TimeDerivatives, theta: np.ndarray, velocity: np.ndarray

@@ -63,46 +63,52 @@ _PRODUCT_ENTRIES, _PRODUCT_START, _PRODUCT_INNER = _product_terms(JACOBIAN_PATTE
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def box_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compiled
-    """Box scheme on every interval of y, F [nn, 6] (J [nn, 6, 6] = dF/dy): R [nn-1, 6] and,
-    if ``jacobian``, A = -I - h/2 J_j and B = I - h/2 J_j+1 [nn-1, 6, 6]."""
+    """Box scheme on every interval of y, F [nn, 6] (J [nn, 6, 6] = dF/dy; h [nn-1] the
+    intervals' lengths, m): R [nn-1, 6] and, if ``jacobian``, A = -I - h/2 J_j and
+    B = I - h/2 J_j+1 [nn-1, 6, 6]."""
     for j in range(y.shape[0] - 1):
+        half = 0.5 * h[j]
         for i in range(_N):
-            R[j, i] = y[j + 1, i] - y[j, i] - 0.5 * h * (F[j, i] + F[j + 1, i])
+            R[j, i] = y[j + 1, i] - y[j, i] - half * (F[j, i] + F[j + 1, i])
         if not jacobian:
             continue
         for i in range(_N):
             for k in range(_N):
-                A[j, i, k] = -0.5 * h * J[j, i, k]
-                B[j, i, k] = -0.5 * h * J[j + 1, i, k]
+                A[j, i, k] = -half * J[j, i, k]
+                B[j, i, k] = -half * J[j + 1, i, k]
             A[j, i, i] -= 1.0
             B[j, i, i] += 1.0
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def simpson_midpoints(y, F, h):  # pragma: no cover - compiled
-    """Odd rows of y [2 nn - 1, 6] from the even ones and their F: the cubic Hermite midpoint."""
+    """Odd rows of y [2 nn - 1, 6] from the even ones and their F: the cubic Hermite midpoint
+    (h [nn-1] the intervals' lengths, m)."""
     for j in range(0, y.shape[0] - 1, 2):
+        eighth = 0.125 * h[j // 2]
         for i in range(_N):
-            y[j + 1, i] = 0.5 * (y[j, i] + y[j + 2, i]) + 0.125 * h * (F[j, i] - F[j + 2, i])
+            y[j + 1, i] = 0.5 * (y[j, i] + y[j + 2, i]) + eighth * (F[j, i] - F[j + 2, i])
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def simpson_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compiled
     """Hermite-Simpson on every interval of the points y, F [2 nn - 1, 6], midpoints already
-    placed by :func:`simpson_midpoints` (J [2 nn - 1, 6, 6] = dF/dy at every point):
-    R [nn-1, 6] and, if ``jacobian``, through dy_m/dy_j = I/2 + h/8 J_j and
+    placed by :func:`simpson_midpoints` (J [2 nn - 1, 6, 6] = dF/dy at every point; h [nn-1]
+    the intervals' lengths, m): R [nn-1, 6] and, if ``jacobian``, through
+    dy_m/dy_j = I/2 + h/8 J_j and
     dy_m/dy_j+1 = I/2 - h/8 J_j+1,
     A = -I - h/6 J_j - h/3 J_m - h^2/12 J_m J_j, B = I - h/6 J_j+1 - h/3 J_m + h^2/12 J_m J_j+1."""
     for j in range(R.shape[0]):
         a, m, b = 2 * j, 2 * j + 1, 2 * j + 2
+        hj = h[j]
         for i in range(_N):
-            R[j, i] = y[b, i] - y[a, i] - h / 6.0 * (F[a, i] + 4.0 * F[m, i] + F[b, i])
+            R[j, i] = y[b, i] - y[a, i] - hj / 6.0 * (F[a, i] + 4.0 * F[m, i] + F[b, i])
         if not jacobian:
             continue
         for i in range(_N):
             for k in range(_N):
-                A[j, i, k] = -h / 6.0 * J[a, i, k] - h / 3.0 * J[m, i, k]
-                B[j, i, k] = -h / 6.0 * J[b, i, k] - h / 3.0 * J[m, i, k]
+                A[j, i, k] = -hj / 6.0 * J[a, i, k] - hj / 3.0 * J[m, i, k]
+                B[j, i, k] = -hj / 6.0 * J[b, i, k] - hj / 3.0 * J[m, i, k]
         for e in range(_PRODUCT_ENTRIES.shape[0]):  # J_m J_j and J_m J_j+1 where non-zero
             i, k = _PRODUCT_ENTRIES[e, 0], _PRODUCT_ENTRIES[e, 1]
             left, right = 0.0, 0.0
@@ -110,8 +116,8 @@ def simpson_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compile
                 p = _PRODUCT_INNER[q]
                 left += J[m, i, p] * J[a, p, k]
                 right += J[m, i, p] * J[b, p, k]
-            A[j, i, k] -= h * h / 12.0 * left
-            B[j, i, k] += h * h / 12.0 * right
+            A[j, i, k] -= hj * hj / 12.0 * left
+            B[j, i, k] += hj * hj / 12.0 * right
         for i in range(_N):
             A[j, i, i] -= 1.0
             B[j, i, i] += 1.0
@@ -120,17 +126,19 @@ def simpson_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compile
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def simpson_spread(z, J, h, dy):  # pragma: no cover - compiled
     """The update of all points dy [2 nn - 1, 6] from the nodes' z [nn, 6]: even rows z, odd
-    rows the linearised midpoint, (z_j + z_j+1) / 2 + h/8 (J_j z_j - J_j+1 z_j+1)."""
+    rows the linearised midpoint, (z_j + z_j+1) / 2 + h/8 (J_j z_j - J_j+1 z_j+1) (h [nn-1]
+    the intervals' lengths, m)."""
     for j in range(z.shape[0]):
         for i in range(_N):
             dy[2 * j, i] = z[j, i]
     for j in range(z.shape[0] - 1):
         a, b = 2 * j, 2 * j + 2
+        eighth = 0.125 * h[j]
         for i in range(_N):
             acc = 0.5 * (z[j, i] + z[j + 1, i])
             for q in range(_ROW_START[i], _ROW_START[i + 1]):  # J's non-zeros only
                 k = _ROW_COLS[q]
-                acc += 0.125 * h * (J[a, i, k] * z[j, k] - J[b, i, k] * z[j + 1, k])
+                acc += eighth * (J[a, i, k] * z[j, k] - J[b, i, k] * z[j + 1, k])
             dy[2 * j + 1, i] = acc
 
 
@@ -164,9 +172,9 @@ class _Collocation:
     points_per_interval: int
     kernel: staticmethod
 
-    def interval(self, model: LineModel) -> float:
-        """h (m), the length of one interval between unknown nodes."""
-        return self.points_per_interval * model.grid.ds
+    def interval(self, model: LineModel) -> np.ndarray:
+        """h [nn-1] (m), the lengths of the intervals between unknown nodes."""
+        return model.grid.intervals
 
     def check(self, model: LineModel) -> None:
         """Raise ValueError unless the model's grid was made for this discretisation."""
@@ -199,12 +207,12 @@ class Box(_Collocation):
         """Unknown nodes among the model's ``n_points``: all of them."""
         return n_points
 
-    def positions(self, theta: np.ndarray, ds: float) -> np.ndarray:
+    def positions(self, theta: np.ndarray, h: np.ndarray) -> np.ndarray:
         """Offsets [n, 2] (paper frame, m) of the points from the rod tip, from the tangent
-        angles theta [n] (rad) at spacing ds (m): X_j+1 = X_j + ds a1(mean theta), which keeps
-        every chord exactly ds long."""
+        angles theta [n] (rad) and the intervals' lengths h [n-1] (m): X_j+1 = X_j + h_j
+        a1(mean theta), which keeps every chord exactly h_j long."""
         mid = 0.5 * (theta[1:] + theta[:-1])
-        steps = ds * np.stack((np.sin(mid), -np.cos(mid)), -1)
+        steps = h[:, None] * np.stack((np.sin(mid), -np.cos(mid)), -1)
         return np.vstack((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
 
 
@@ -222,11 +230,12 @@ class HermiteSimpson(_Collocation):
             raise ValueError(f"Hermite-Simpson needs an odd number of points, got {n_points}")
         return (n_points + 1) // 2
 
-    def positions(self, theta: np.ndarray, ds: float) -> np.ndarray:
+    def positions(self, theta: np.ndarray, h: np.ndarray) -> np.ndarray:
         """Offsets [2 nn - 1, 2] (paper frame, m) of the points from the rod tip, from the
-        tangent angles theta [2 nn - 1] (rad) at point spacing ds (m), to the scheme's order:
-        dX/ds = a1(theta) by Simpson's rule node to node and the cubic Hermite midpoint."""
-        h = 2.0 * ds
+        tangent angles theta [2 nn - 1] (rad) and the intervals' lengths h [nn-1] (m), to the
+        scheme's order: dX/ds = a1(theta) by Simpson's rule node to node and the cubic Hermite
+        midpoint."""
+        h = h[:, None]
         a1 = np.stack((np.sin(theta), -np.cos(theta)), -1)
         steps = h / 6.0 * (a1[:-2:2] + 4.0 * a1[1::2] + a1[2::2])
         out = np.zeros((theta.shape[0], 2))
