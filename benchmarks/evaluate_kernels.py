@@ -35,7 +35,7 @@ BATCH = 200
 def compiled_evaluate(read):
     """``simpson_evaluate`` and its callees from the sources ``read(path)`` returns, compiled
     without the cache (:func:`_common.compile_functions`), and whether they take the
-    intervals' lengths as an array (graded grids) rather than one float (before 2026-12-22)."""
+    intervals' lengths as an array (graded grids) rather than one float (before 2026-12-21)."""
     namespace = {"np": np} | {name: getattr(collocation, name) for name in CONSTANTS}
     for path, names in SOURCES.items():
         _common.compile_functions(read(path), names, namespace)

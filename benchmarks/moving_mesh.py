@@ -9,8 +9,9 @@ and 0.0198 m; the finest 0.8 % finer than the candidate's 0.02 m). Following the
 base interval is split in 4 where the line's largest curvature within :data:`MARGIN` of it
 exceeds :data:`KAPPA_FINE`, in 2 where it exceeds :data:`KAPPA_MEDIUM`, neighbours kept
 within a factor 2. Every ``--every`` steps the simulator's state is carried onto the mesh
-designed from its current curvature (``Simulator.regrid``: a cubic spline in s of every
-per-point quantity; points the meshes share keep their values). A design names the mesh
+designed from its current curvature (``Simulator.regrid``: every per-point quantity
+interpolated by the local cubic through four old points; points the meshes share keep
+their values). A design names the mesh
 by phase: uniform 0.04 m intervals up to ``coarse_until``, uniform 0.0198 m up to
 ``move_from``, the moving mesh after it.
 

@@ -127,7 +127,7 @@ class LineGrid:
 
     @cached_property
     def intervals(self) -> np.ndarray:
-        """Lengths (m) [nn_nodes - 1] of the discretisation's intervals, each
+        """Lengths (m) [(nn - 1) / points_per_interval] of the discretisation's intervals, each
         ``points_per_interval`` grid spacings (on a uniform grid all ``points_per_interval``
         ds, exactly as before graded grids existed)."""
         per = self.points_per_interval
@@ -170,6 +170,8 @@ def grid_on(
     s = np.asarray(s, dtype=float)
     if s[0] != 0.0 or abs(s[-1] - length_m) > 1e-12 * length_m or np.any(np.diff(s) <= 0):
         raise ValueError("grid points must increase from 0 to the line's length")
+    if points_per_interval not in (1, 2):
+        raise ValueError(f"points_per_interval must be 1 or 2, not {points_per_interval}")
     if (s.shape[0] - 1) % points_per_interval:
         raise ValueError(f"{s.shape[0]} points do not make intervals of {points_per_interval}")
     if points_per_interval == 2 and np.any(

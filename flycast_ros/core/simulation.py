@@ -82,10 +82,10 @@ def _next_level(y, y_solved, fraction, dt, rate, last_dt):  # pragma: no cover -
 
 
 def _cubic_weights(s_old: np.ndarray, s_new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Lagrange interpolation from the points s_old [n] to s_new [m] (both increasing, m):
-    for each new point the indices [m, k] of the k = min(4, n) consecutive old points around
-    it (shifted inwards at the ends) and their weights [m, k]. At an old point the weights
-    are exactly 1 and 0."""
+    """Lagrange interpolation from the points s_old [n] to s_new [m] (each increasing, in
+    metres): for each new point the indices [m, k] of the k = min(4, n) consecutive old
+    points about it (two on either side, shifted inwards at the ends) and their weights
+    [m, k]. At an old point the weights are exactly 1 and 0."""
     n = s_old.shape[0]
     k = min(4, n)
     left = np.searchsorted(s_old, s_new, side="right") - 1
@@ -105,10 +105,12 @@ class SolverFailure(RuntimeError):
 
 class BoundaryValueSolver(Protocol):
     """The interface the boundary-value solvers implement: ``discretisation`` says how the
-    points of the model's grid are discretised in s (and integrated to positions)."""
+    points of the model's grid are discretised in s (and integrated to positions);
+    ``graded_grids`` whether the solver takes grids of unequal spacing."""
 
     name: str
     discretisation: Discretisation
+    graded_grids: bool
 
     def solve(
         self, model: LineModel, td: TimeDerivatives, tip_velocity: np.ndarray, y_guess: np.ndarray
@@ -349,12 +351,20 @@ class Simulator:
     def regrid(self, model: LineModel) -> None:
         """Carry the line onto ``model``, the same line's model on other points in s (a mesh
         graded to follow the loop, say): every per-point quantity of the state, the history
-        and the initial shape interpolated in s by the cubic through the four nearest old
-        points (fourth order, as Hermite-Simpson). Points both grids share keep their values
-        exactly; the next solve factorises afresh."""
-        s_old, s_new = self.model.grid.s, model.grid.s
-        if abs(s_new[-1] - s_old[-1]) > 1e-12 * s_old[-1]:
-            raise ValueError(f"a line of {s_new[-1]} m cannot take the state of {s_old[-1]} m")
+        and the initial shape interpolated in s by the cubic through four consecutive old
+        points about each new one (:func:`_cubic_weights`; fourth order where the state is
+        smooth). Points both grids share keep their values exactly; the next solve
+        factorises afresh. ValueError, with the state untouched, for another line or a grid
+        the solver cannot take."""
+        old = self.model
+        s_old, s_new = old.grid.s, model.grid.s
+        parts = ("material", "environment", "fly")
+        same_line = all(getattr(model, part) == getattr(old, part) for part in parts)
+        if not same_line or abs(s_new[-1] - s_old[-1]) > 1e-12 * s_old[-1]:
+            raise ValueError("regrid carries a line onto other points of the same line only")
+        self.solver.discretisation.check(model)
+        if not (model.grid.uniform or self.solver.graded_grids):
+            raise ValueError(f"the {self.solver.name} solver needs a uniform grid")
         index, weights = _cubic_weights(s_old, s_new)
 
         def move(values: np.ndarray) -> np.ndarray:

@@ -171,6 +171,7 @@ class BandedSolver(ReusingNewtonSolver):
 
     name = "banded"
     discretisation = Box()  # the box scheme only: its band pattern is built in
+    graded_grids = False  # one spacing: LineGrid.ds
 
     def workspace_type(self) -> type[_Workspace]:
         """Buffers of :func:`assemble` and the band."""

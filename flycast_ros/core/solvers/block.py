@@ -297,6 +297,7 @@ class BlockSolver(ReusingNewtonSolver):
 
     name = "block"
     discretisation: Discretisation = Box()
+    graded_grids = True  # each interval its own length (LineGrid.intervals)
 
     def workspace_type(self) -> type[_Workspace]:
         """Buffers of the discretisation, :func:`_factorise` and :func:`_solve`."""

@@ -107,6 +107,7 @@ class ShootingSolver:
 
     name = "shooting"
     discretisation = Box()  # it solves the box scheme's equations
+    graded_grids = False  # its suppression points are counted in ds
 
     def spacing_nodes(self, ds: float) -> int:
         """Intervals between suppression points on a grid of spacing ``ds`` (m); 0: none."""
