@@ -61,7 +61,7 @@ def splits(s: np.ndarray, kappa: np.ndarray, length: float, design: dict, t: flo
     """How many intervals each base interval [BASE] is split into at time ``t`` (s), from
     the curvature kappa [nn] (1/m) at the points s [nn] (m)."""
     if t < design.get("coarse_until", 0.0) - 1e-12:
-        return np.full(BASE, 2)  # 0.04 m is 2 x 63 ~ 125 of them: the same as L / 125 here
+        return np.full(BASE, 2)  # 126 intervals of 0.040 m
     if t < design["move_from"] - 1e-12:
         return np.full(BASE, 4)
     edges = np.linspace(0.0, length, BASE + 1)
