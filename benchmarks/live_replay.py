@@ -77,20 +77,22 @@ def replay(params: dict, seconds: float, seed: int, cost: float,
     scenario = load_node_scenario(settings)
     sim = warmed_up(build_simulator(scenario))
     steps: list[tuple[float, float, int, float]] = []
-    take_step = sim.step
+    take_step = sim.step_within
 
-    def costed_step(rod_tip, t_max=None):
+    def costed_step(rod_tip, t_end):
         try:
-            report = take_step(rod_tip, t_max)
+            report = take_step(rod_tip, t_end)
         except SolverFailure:
             clock.now += cost * (sim.max_retries + 1)  # every attempt failed
             raise
+        if report is None:  # no whole step before t_end: none taken
+            return None
         clock.now += cost * (1 + report.retries)
         plan_time = sim.time + rod_tip.offset - soak.T0
         steps.append((plan_time, report.dt, report.retries, float(np.hypot(*sim.y[0, 4:6]))))
         return report
 
-    sim.step = costed_step
+    sim.step_within = costed_step
     log = QuietLog()
     stepper = LineStepper(sim, settings.max_lag, settings.buffer_size, log,
                           clock=clock.perf_counter)  # fmt: skip

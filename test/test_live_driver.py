@@ -257,10 +257,10 @@ def test_solver_failure_resets_and_reports_error() -> None:
     feed(live, T0, T0 + 0.1, lambda t: (1.0, 0.0, 0.0))
     stepper = core(live)
 
-    def failing_step(rod_tip, t_max=None):
+    def failing_step(rod_tip, t_end):
         raise FloatingPointError("injected")
 
-    stepper.sim.step = failing_step
+    stepper.sim.step_within = failing_step
     outs = feed(live, T0 + 0.105, T0 + 0.2, lambda t: (1.0, 0.0, 0.0))
     assert stepper.totals.solver_failures >= 1
     level, msg, _ = status(live, T0 + 0.2)
@@ -275,16 +275,16 @@ def test_after_a_solver_failure_the_rod_tip_starts_from_rest() -> None:
     live = make_live()
     feed(live, T0, T0 + 0.1, lambda t: (20.0, 0.0, 0.0))
     stepper = core(live)
-    take_step = stepper.sim.step
+    take_step = stepper.sim.step_within
     failed = []
 
-    def fail_once(rod_tip, t_max=None):
+    def fail_once(rod_tip, t_end):
         if not failed:
             failed.append(True)
             raise FloatingPointError("injected")
-        return take_step(rod_tip, t_max)
+        return take_step(rod_tip, t_end)
 
-    stepper.sim.step = fail_once
+    stepper.sim.step_within = fail_once
     feed(live, T0 + 0.105, T0 + 0.105, lambda t: (20.0, 0.0, 0.0))  # a tick: the failure
     assert stepper.totals.solver_failures == 1
     for k in range(1, 21):  # input after it, handed on without a step

@@ -145,6 +145,15 @@ def test_snapshot_is_finite() -> None:
     bad[3] = math.nan
     assert not snapshot_is_finite(replace(snap, tension=bad))
     assert not snapshot_is_finite(replace(snap, rod_tip_force=np.array([math.inf, 0.0])))
+    # infinities of both signs in one array, and in two arrays
+    minus = snap.z.copy()
+    minus[0] = -math.inf
+    both = snap.x.copy()
+    both[0], both[1] = math.inf, -math.inf
+    assert not snapshot_is_finite(replace(snap, x=both))
+    plus = snap.x.copy()
+    plus[0] = math.inf
+    assert not snapshot_is_finite(replace(snap, x=plus, z=minus))
 
 
 def test_diagnostics() -> None:

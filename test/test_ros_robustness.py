@@ -99,17 +99,17 @@ def test_solver_failure_resets_line_reports_error_publishes_only_finite() -> Non
     with running() as (node, rig, ex):
         stream(ex, rig, T0, T0 + 0.1, lambda t: (1.0, 0.0))
         assert spin_until(ex, lambda: stepper(node).sim.time > 0.05, 5.0)
-        real_step = stepper(node).sim.step
+        real_step = stepper(node).sim.step_within
         calls = {"n": 0}
 
-        def failing_step(rod_tip, t_max=None):
+        def failing_step(rod_tip, t_end):
             calls["n"] += 1
             if calls["n"] == 1:
                 calls["newest"] = node.live.intake.rules.newest_stamp
                 raise SolverFailure("injected: not converged")
-            return real_step(rod_tip, t_max)
+            return real_step(rod_tip, t_end)
 
-        stepper(node).sim.step = failing_step
+        stepper(node).sim.step_within = failing_step
         stream(ex, rig, T0 + 0.105, T0 + 0.3, lambda t: (1.0, 0.0))
         assert spin_until(ex, lambda: stepper(node).totals.solver_failures == 1, 5.0)
         level, msg, values = status(node)
@@ -156,13 +156,15 @@ def test_burst_of_1000_messages_is_stepped_through_and_published_on_the_way() ->
     the node catches up, and its output rate meanwhile, are benchmarks/flood.py's."""
     with running() as (node, rig, ex):
         line, dt = stepper(node), node.scenario.get("schedule.dt")
-        real_step = line.sim.step
+        real_step = line.sim.step_within
 
-        def slow_step(rod_tip, t_max=None):
-            time.sleep(STEP_FLOOR)
-            return real_step(rod_tip, t_max)
+        def slow_step(rod_tip, t_end):
+            report = real_step(rod_tip, t_end)
+            if report is not None:  # a step was taken
+                time.sleep(STEP_FLOOR)
+            return report
 
-        line.sim.step = slow_step
+        line.sim.step_within = slow_step
         for k in range(1000):  # 2 s of 500 Hz input, all at once
             rig.twist(T0 + 0.002 * k, 1.0)
         # taken, and the line caught up: it trails the newest input by less than a step
@@ -203,13 +205,15 @@ def test_slow_ticks_still_see_all_input_and_skip() -> None:
     """Ticks longer than the timer period (a slow solver) must not hide input in the queue:
     the node knows the newest stamp within a tick and skips input by its overload policy."""
     with running(max_lag=0.1, publish_rate=50.0) as (node, rig, ex):
-        real_step = stepper(node).sim.step
+        real_step = stepper(node).sim.step_within
 
-        def slow_step(rod_tip, t_max=None):
-            time.sleep(0.01)  # 10 ms per 5 ms step: half real time at best
-            return real_step(rod_tip, t_max)
+        def slow_step(rod_tip, t_end):
+            report = real_step(rod_tip, t_end)
+            if report is not None:  # 10 ms per 5 ms step: half real time at best
+                time.sleep(0.01)
+            return report
 
-        stepper(node).sim.step = slow_step
+        stepper(node).sim.step_within = slow_step
         t_last = stream(ex, rig, T0, T0 + 1.0, lambda t: (1.0, 0.0), rate=500.0)
         ticks = node.live.telemetry.counts["published"]
         assert spin_until(ex, lambda: node.live.telemetry.counts["published"] >= ticks + 2, 5.0)

@@ -68,6 +68,25 @@ def test_steps_after_a_failed_one_start_from_the_size_that_worked():
     assert sim.next_dt(sc.rod_tip) == pytest.approx(5e-4)  # half the step, not of the cut
 
 
+def test_step_within_takes_the_scheduled_step_whole_or_none():
+    """A live driver's step: taken whole (1 ms here, the schedule's) once it ends by t_end,
+    else nothing is done; the step cap after a retried step counts (0.25 ms after two
+    halvings), as in :meth:`Simulator.next_dt`."""
+    sim, sc = _sim(FlakySolver(0))
+    y0 = sim.y.copy()
+    assert sim.step_within(sc.rod_tip, 0.9e-3) is None
+    assert sim.time == 0.0
+    np.testing.assert_array_equal(sim.y, y0)
+    report = sim.step_within(sc.rod_tip, 1e-3)
+    assert report is not None and report.dt == pytest.approx(1e-3)
+    assert sim.time == pytest.approx(1e-3)
+    sim, sc = _sim(FlakySolver(2))
+    sim.step(sc.rod_tip)  # halved twice: the next step is 0.25 ms
+    t = sim.time
+    assert sim.step_within(sc.rod_tip, t + 0.2e-3) is None
+    assert sim.step_within(sc.rod_tip, t + 0.25e-3).dt == pytest.approx(2.5e-4)
+
+
 def test_unsolvable_step_raises_and_leaves_the_state_untouched():
     sim, sc = _sim(FlakySolver(100, nan=True), max_retries=3)
     y_before = sim.y.copy()

@@ -311,8 +311,7 @@ class Simulator:
         return GeneralizedTrapezoid(1.0) if self.time == 0.0 else self.scheme
 
     def next_dt(self, rod_tip: RodTipMotion) -> float:
-        """Size (s) of the step the simulator would take next, before any retry (a live
-        driver takes only whole steps: it waits until its input covers this one)."""
+        """Size (s) of the step the simulator would take next, before any retry."""
         return min(float(self.schedule.propose(self.time, rod_tip)), self._step_cap)
 
     def step(self, rod_tip: RodTipMotion, t_max: float | None = None) -> StepReport:
@@ -330,7 +329,20 @@ class Simulator:
         """
         if t_max is not None and self.reached(t_max):
             raise ValueError(f"no time left to step: t={self.time}, t_max={t_max}")
+        return self._step(rod_tip, self.schedule.propose(self.time, rod_tip), t_max)
+
+    def step_within(self, rod_tip: RodTipMotion, t_end: float) -> StepReport | None:
+        """Take the next scheduled step whole if it ends by ``t_end`` (s, to 1e-9 s), as
+        :meth:`step` with no ``t_max``; else None, and nothing is done. A live driver takes
+        only whole steps: it waits until its input covers the next one, and asks the
+        schedule once a step rather than once in :meth:`next_dt` and again in :meth:`step`."""
         proposed = self.schedule.propose(self.time, rod_tip)
+        if self.time + min(float(proposed), self._step_cap) > t_end + 1e-9:
+            return None
+        return self._step(rod_tip, proposed, None)
+
+    def _step(self, rod_tip: RodTipMotion, proposed: float, t_max: float | None) -> StepReport:
+        """:meth:`step` from the schedule's ``proposed`` size (s) at the current time."""
         start = min(proposed, self._step_cap)
         dt, end = self._fit(start, t_max)
         halvings = 0

@@ -78,14 +78,20 @@ def warmed_up(sim: Simulator) -> Simulator:
             sim.step(HeldStill(), None)
     except SolverFailure:
         pass
+    sim.snapshot()  # its positions' kernel too
     sim.reset()
     return sim
 
 
 def snapshot_is_finite(snap: LineSnapshot) -> bool:
-    """True when every published quantity of ``snap`` is finite (never publish garbage)."""
+    """True when every published quantity of ``snap`` is finite (never publish garbage).
+
+    One sum over all of them: a NaN or an infinity makes it non-finite, and so would finite
+    values summing past 1e308 (then False, and the line is reset: the safe side); one
+    reduction an array rather than four calls, because the worker checks every new state.
+    """
     arrays = (snap.s, snap.x, snap.z, snap.tension, snap.shear, snap.curvature, snap.rod_tip_force)
-    return all(bool(np.all(np.isfinite(np.asarray(a, dtype=float)))) for a in arrays)
+    return math.isfinite(sum(float(np.sum(a)) for a in arrays))
 
 
 class SimRodTip:
@@ -266,12 +272,11 @@ class LineStepper:
             while self.clock() < deadline:
                 # Only whole steps of the schedule: a step cut short to end exactly on the
                 # target costs as much as a full one (and keeps a schedule from growing its
-                # step), so the line waits until the target covers the next one.
-                if sim.time + sim.next_dt(self.rod_tip) > target + 1e-9:
+                # step), so the line waits until the target covers the next one; the steps
+                # are the schedule's whatever the moments the input came at.
+                report = sim.step_within(self.rod_tip, target)
+                if report is None:
                     break
-                # the whole step fits: no cut to the target, so the steps are the schedule's
-                # whatever the moments the input came at
-                report = sim.step(self.rod_tip)
                 totals.steps += 1
                 totals.retries += report.retries
                 totals.max_iterations = max(totals.max_iterations, report.iterations)

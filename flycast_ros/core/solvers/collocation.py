@@ -81,6 +81,37 @@ def box_system(y, F, J, h, R, A, B, jacobian):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def box_positions(theta, h, out):  # pragma: no cover - compiled
+    """Offsets out [n, 2] (paper frame, m) of the points from the rod tip, from theta [n]
+    (rad) and the intervals' lengths h [n-1] (m): X_j+1 = X_j + h_j a1(mean theta), with
+    a1 = (sin theta, -cos theta), which keeps every chord exactly h_j long."""
+    out[0, 0] = 0.0
+    out[0, 1] = 0.0
+    for j in range(theta.shape[0] - 1):
+        mid = 0.5 * (theta[j] + theta[j + 1])
+        out[j + 1, 0] = out[j, 0] + h[j] * np.sin(mid)
+        out[j + 1, 1] = out[j, 1] - h[j] * np.cos(mid)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def simpson_positions(theta, h, out):  # pragma: no cover - compiled
+    """Offsets out [2 nn - 1, 2] (paper frame, m) of the points from the rod tip, from theta
+    [2 nn - 1] (rad) and the intervals' lengths h [nn-1] (m): dX/ds = a1(theta) by
+    Simpson's rule node to node, and the cubic Hermite midpoint."""
+    out[0, 0] = 0.0
+    out[0, 1] = 0.0
+    for j in range(0, theta.shape[0] - 1, 2):
+        hj = h[j // 2]
+        s0, c0 = np.sin(theta[j]), -np.cos(theta[j])
+        sm, cm = np.sin(theta[j + 1]), -np.cos(theta[j + 1])
+        s1, c1 = np.sin(theta[j + 2]), -np.cos(theta[j + 2])
+        out[j + 2, 0] = out[j, 0] + hj / 6.0 * (s0 + 4.0 * sm + s1)
+        out[j + 2, 1] = out[j, 1] + hj / 6.0 * (c0 + 4.0 * cm + c1)
+        out[j + 1, 0] = 0.5 * (out[j, 0] + out[j + 2, 0]) + hj / 8.0 * (s0 - s1)
+        out[j + 1, 1] = 0.5 * (out[j, 1] + out[j + 2, 1]) + hj / 8.0 * (c0 - c1)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def simpson_midpoints(y, F, h):  # pragma: no cover - compiled
     """Odd rows of y [2 nn - 1, 6] from the even ones and their F: the cubic Hermite midpoint
     (h [nn-1] the intervals' lengths, m)."""
@@ -211,9 +242,9 @@ class Box(_Collocation):
         """Offsets [n, 2] (paper frame, m) of the points from the rod tip, from the tangent
         angles theta [n] (rad) and the intervals' lengths h [n-1] (m): X_j+1 = X_j + h_j
         a1(mean theta), which keeps every chord exactly h_j long."""
-        mid = 0.5 * (theta[1:] + theta[:-1])
-        steps = h[:, None] * np.stack((np.sin(mid), -np.cos(mid)), -1)
-        return np.vstack((np.zeros((1, 2)), np.cumsum(steps, axis=0)))
+        out = np.empty((theta.shape[0], 2))
+        box_positions(theta, h, out)
+        return out
 
 
 @dataclass(frozen=True)
@@ -235,12 +266,8 @@ class HermiteSimpson(_Collocation):
         tangent angles theta [2 nn - 1] (rad) and the intervals' lengths h [nn-1] (m), to the
         scheme's order: dX/ds = a1(theta) by Simpson's rule node to node and the cubic Hermite
         midpoint."""
-        h = h[:, None]
-        a1 = np.stack((np.sin(theta), -np.cos(theta)), -1)
-        steps = h / 6.0 * (a1[:-2:2] + 4.0 * a1[1::2] + a1[2::2])
-        out = np.zeros((theta.shape[0], 2))
-        out[2::2] = np.cumsum(steps, axis=0)
-        out[1::2] = 0.5 * (out[:-2:2] + out[2::2]) + h / 8.0 * (a1[:-2:2] - a1[2::2])
+        out = np.empty((theta.shape[0], 2))
+        simpson_positions(theta, h, out)
         return out
 
 

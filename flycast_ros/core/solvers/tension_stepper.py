@@ -211,7 +211,8 @@ def _band(matrix: np.ndarray, tiny: float = 1e-12) -> tuple[np.ndarray, int]:
 class TensionSimulator:
     """Steps the line's angle form from an initial shape at rest, driven by a rod-tip motion:
     the interface of :class:`~flycast_ros.core.simulation.Simulator` (``step``,
-    ``advance_to``, ``snapshot``, ``reset``, ``next_dt``, ``time``, ``y``, ``history``).
+    ``step_within``, ``advance_to``, ``snapshot``, ``reset``, ``next_dt``, ``time``, ``y``,
+    ``history``).
 
     ``implicit_bending``: bending by the average-acceleration rule (substeps as long as the
     transverse wave allows) instead of explicitly (substeps as short as bending needs)."""
@@ -318,6 +319,13 @@ class TensionSimulator:
     def next_dt(self, rod_tip: RodTipMotion) -> float:
         """Size (s) of the scheduled step the simulator would take next."""
         return min(float(self.schedule.propose(self.time, rod_tip)), self._step_cap)
+
+    def step_within(self, rod_tip: RodTipMotion, t_end: float) -> StepReport | None:
+        """Take the next scheduled step whole if it ends by ``t_end`` (s, to 1e-9 s); else
+        None, and nothing is done (:meth:`Simulator.step_within`)."""
+        if self.time + self.next_dt(rod_tip) > t_end + 1e-9:
+            return None
+        return self.step(rod_tip)
 
     def step(self, rod_tip: RodTipMotion, t_max: float | None = None) -> StepReport:
         """Take one scheduled step, not past ``t_max`` (s), landing on it as
