@@ -127,8 +127,10 @@ def test_help_prints_usage_and_every_parameter_without_starting_ros(tmp_path: Pa
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.startswith("usage: flycast_node")
-    header = "name  type  default  unit  range  read-only  description"
-    assert re.search(r"^" + r"\s+".join(header.split()) + "$", proc.stdout, re.M)
-    for key in (*NODE_PARAMETERS, *SCENARIO_KEYS):
-        assert re.search(rf"^{re.escape(key.name)}\s", proc.stdout, re.M), key.name
+    for key in (*NODE_PARAMETERS, *SCENARIO_KEYS):  # a paragraph each: name (type; ...)
+        assert re.search(rf"^{re.escape(key.name)}  \({re.escape(key.type_name)}[;)]",
+                         proc.stdout, re.M), key.name  # fmt: skip
+    assert re.search(r"^publish_rate  \(float; default 60\.0; unit Hz; range \(0, 1000\]\)\n"
+                     r"    output rate", proc.stdout, re.M)  # fmt: skip
+    assert max(len(line) for line in proc.stdout.splitlines()) <= 100
     assert not logs.exists()

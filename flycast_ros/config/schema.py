@@ -14,6 +14,7 @@ from __future__ import annotations
 import inspect
 import math
 import re
+import textwrap
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -193,10 +194,12 @@ def nested_defaults(keys: Iterable[Key]) -> dict[str, Any]:
     return out
 
 
-def table(keys: Iterable[Key], columns: Sequence[str], markdown: bool, name: str = "name") -> str:
-    """The keys as a table, one row each, of ``columns`` among name (headed ``name``), type,
-    default, unit, range, read-only and description: GitHub markdown (names and defaults as
-    code), or plain text in aligned columns."""
+def table(keys: Iterable[Key], columns: Sequence[str], markdown: bool, name: str = "name",
+          width: int = 100) -> str:  # fmt: skip
+    """The keys of ``columns`` among name (headed ``name``), type, default, unit, range,
+    read-only and description: a GitHub markdown table, one row a key (names and defaults as
+    code); or plain text within ``width`` characters a line, a key a paragraph: its name and
+    the other columns on the first line, its description indented under it."""
 
     def code(text: str) -> str:
         return f"`{text}`" if markdown and text else text
@@ -210,12 +213,20 @@ def table(keys: Iterable[Key], columns: Sequence[str], markdown: bool, name: str
         "read-only": lambda k: "yes" if k.read_only else "",
         "description": lambda k: k.description,
     }
-    header = [name if c == "name" else c for c in columns]
-    rows = [header, *([cells[c](k) for c in columns] for k in keys)]
     if markdown:
-        lines = [header, ["---"] * len(columns), *rows[1:]]
+        header = [name if c == "name" else c for c in columns]
+        rows = [header, ["---"] * len(columns), *([cells[c](k) for c in columns] for k in keys)]
         return "\n".join("| " + " | ".join(c.replace("|", "\\|") for c in r) + " |"
-                         for r in lines)  # fmt: skip
-    widths = [max(len(r[i]) for r in rows) for i in range(len(columns) - 1)]
-    return "\n".join("  ".join([*(c.ljust(w) for c, w in zip(r, widths, strict=False)),
-                                r[-1]]).rstrip() for r in rows)  # fmt: skip
+                         for r in rows)  # fmt: skip
+    labels = {"default": "default ", "unit": "unit ", "range": "range "}
+    paragraphs = []
+    for k in keys:
+        facts = [labels.get(c, "") + cells[c](k) if c != "read-only" else "read-only"
+                 for c in columns if c not in ("name", "description") and cells[c](k)]  # fmt: skip
+        first = textwrap.fill(f"{k.name}  ({'; '.join(facts)})", width, subsequent_indent="    ")
+        about = ""
+        if "description" in columns:
+            about = textwrap.fill(k.description, width, initial_indent="    ",
+                                  subsequent_indent="    ")  # fmt: skip
+        paragraphs.append("\n".join(filter(None, (first, about))))
+    return "\n".join(paragraphs)

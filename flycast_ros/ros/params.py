@@ -12,6 +12,7 @@ set keeps the file's value, and a changed scenario rebuilds the line. Units SI.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -165,20 +166,26 @@ def node_parameters_table(markdown: bool = True) -> str:
 
 def help_text() -> str:
     """``flycast_node --help``: usage, the parameters, the scenario overrides."""
-    return "\n\n".join((
+    prose = (
         "usage: flycast_node [-h] [--ros-args [--params-file FILE] [-p NAME:=VALUE ...] "
         "[-r __ns:=/NAMESPACE] [-r __node:=NAME]]",
         "The live fly-line simulation: rod-tip velocity in (twist_topic, TwistStamped), the "
         "simulated line out (marker_topic, state_topic, force_topic, loop_topic, /diagnostics) "
         "in real time. Parameters are ROS 2 parameters: -p NAME:=VALUE, or a params file "
         "keyed /**: (msg_configs/node.yaml). Units SI; read-only ones are fixed at start-up.",
-        node_parameters_table(markdown=False),
         "Scenario overrides: -p scenario.KEY:=VALUE overrides KEY of the scenario file (e.g. "
         "-p scenario.solver.ds:=0.02); a key not set keeps the file's value. Changing one at "
         "run time lays the line out again. The keys (default: when neither file nor override "
         "gives one):",
-        scenario_keys_table(markdown=False),
-    ))  # fmt: skip
+    )
+    usage, about, overrides = (textwrap.fill(p, HELP_WIDTH, subsequent_indent=indent)
+                               for p, indent in zip(prose, ("    ", "", ""), strict=True))
+    return "\n\n".join((usage, about, node_parameters_table(markdown=False), overrides,
+                        scenario_keys_table(markdown=False)))  # fmt: skip
+
+
+HELP_WIDTH = 100
+"""Characters a line of ``--help``'s prose and tables (the tables' other columns allowing)."""
 
 
 def default_scenario_file() -> Path:
