@@ -9,8 +9,8 @@
     # Presets: default (this file) keeps pace in real time on a 2-core machine, coarser
     # than converged; converged (flycast_sim's numerics): -p scenario.solver.ds:=0.02
     # -p scenario.solver.rho_infinity:=0.5 -p scenario.schedule.dt_fine:=0.0004, which
-    # keeps pace where flycast_sim's defaults run faster than real time. Their distances
-    # from the converged cast and their pace: docs/performance.md.
+    # keeps pace only where flycast_sim's defaults run well faster than real time. Their
+    # distances from the converged cast and their pace: docs/performance.md.
     scenario:
       solver: {discretisation: hermite_simpson, ds: 0.05, time_scheme: generalized_alpha,
                rho_infinity: 0.3}
