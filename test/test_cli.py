@@ -42,9 +42,12 @@ def test_flycast_sim_help_lists_every_scenario_key(capsys):
         main(["--help"])
     assert done.value.code == 0
     text = capsys.readouterr().out
-    assert re.search(r"^key\s+type\s+default\s+unit\s+range\s+description$", text, re.M)
-    for key in SCENARIO_KEYS:
-        assert re.search(rf"^{re.escape(key.name)}\s", text, re.M), key.name
+    for key in SCENARIO_KEYS:  # a paragraph each: name (type; ...), the description under it
+        assert re.search(rf"^{re.escape(key.name)}  \({re.escape(key.type_name)}[;)]", text,
+                         re.M), key.name  # fmt: skip
+    assert re.search(r"^solver\.ds  \(float or null; default null; unit m; range > 0\)\n"
+                     r"    between nodes", text, re.M)  # fmt: skip
+    assert max(len(line) for line in text.splitlines()) <= 100
 
 
 def test_flycast_sim_names_the_bad_key(tmp_path, capsys):
