@@ -4,8 +4,9 @@
 /**:
   ros__parameters:
     # scenario: overrides of the file's keys, nested as in a scenario file (on the command
-    # line: -p scenario.solver.ds:=0.02); a key not given keeps the file's value. Changing
-    # one at run time lays the line out again.
+    # line: -p scenario.solver.ds:=0.02); a key not given, or null (as ros2 param dump
+    # writes an unset one), keeps the file's value. Changing one at run time lays the line
+    # out again.
     # Presets: default (this file) keeps pace in real time on a 2-core machine, coarser
     # than converged; converged (flycast_sim's numerics): -p scenario.solver.ds:=0.02
     # -p scenario.solver.rho_infinity:=0.5 -p scenario.schedule.dt_fine:=0.0004, which

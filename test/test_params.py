@@ -12,7 +12,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from rcl_interfaces.msg import ParameterType
+import yaml
+from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -114,6 +115,54 @@ def test_scenario_keys_not_set_keep_the_files_values():
             assert node.scenario.get("solver.time_scheme") == "newmark"
             (refused,) = node.set_parameters([Parameter("scenario.solver.gamma", value=2)])
             assert not refused.successful and "scenario.solver.gamma" in refused.reason
+        finally:
+            node.destroy_node()
+
+
+def _dumped(value: ParameterValue) -> object:
+    """A parameter value as ``ros2 param dump`` writes it (ros2param.api.get_value): None for
+    an unset one, which yaml.dump writes as null."""
+    return {
+        ParameterType.PARAMETER_NOT_SET: None,
+        ParameterType.PARAMETER_BOOL: value.bool_value,
+        ParameterType.PARAMETER_INTEGER: value.integer_value,
+        ParameterType.PARAMETER_DOUBLE: value.double_value,
+        ParameterType.PARAMETER_STRING: value.string_value,
+    }[value.type]
+
+
+def test_a_dump_of_the_node_loads_back_as_its_params_file(tmp_path: Path):
+    """``ros2 param dump`` then ``--params-file`` of the dump: the same settings and scenario.
+    The dump lists every declared parameter, the scenario overrides never set as null."""
+    dump = tmp_path / "flycast_node.yaml"
+    with ros_context() as (ctx, _):
+        args = ["--ros-args", "--params-file", str(NODE_YAML)]
+        node = FlycastNode(context=ctx, parameter_overrides=[IN_THREAD], cli_args=args)
+        try:
+            names = node.list_parameters([], 0).names
+            tree: dict = {}
+            for param in node.get_parameters(names):
+                *parents, leaf = param.name.split(".")
+                branch = tree
+                for part in parents:
+                    branch = branch.setdefault(part, {})
+                branch[leaf] = _dumped(param.get_parameter_value())
+            dump.write_text(yaml.dump({"flycast_node": {"ros__parameters": tree}}))
+            settings, overrides = node.settings, dict(node.settings.scenario_overrides)
+            scenario = {key.name: node.scenario.get(key.name) for key in SCENARIO_KEYS}
+        finally:
+            node.destroy_node()
+    assert "ds: null" not in dump.read_text() and "gamma: null" in dump.read_text()
+    with ros_context() as (ctx, _):
+        args = ["--ros-args", "--params-file", str(dump)]
+        node = FlycastNode(context=ctx, parameter_overrides=[IN_THREAD], cli_args=args)
+        try:
+            assert node.settings == settings
+            assert dict(node.settings.scenario_overrides) == overrides
+            assert overrides["solver.ds"] == 0.05 and "solver.gamma" not in overrides
+            assert {key.name: node.scenario.get(key.name) for key in SCENARIO_KEYS} == scenario
+            unset = node.get_parameter("scenario.solver.gamma")
+            assert unset.type_ == Parameter.Type.NOT_SET  # null: the file's value, unset
         finally:
             node.destroy_node()
 

@@ -108,6 +108,7 @@ from flycast_ros.ros.params import (
     help_text,
     load_node_scenario,
     open_recorder,
+    override_unset,
     resolve_scenario_file,
     validate_change,
     validate_settings,
@@ -265,6 +266,8 @@ class FlycastNode(Node):
         for name, key in PARAMETER_KEYS.items():
             scenario = name.startswith(SCENARIO_PREFIX)
             value = given.get(name, None if scenario else key.default)
+            if scenario and override_unset(value):
+                value = None  # declared unset: the file's value
             if self.has_parameter(name):
                 self.undeclare_parameter(name)
             declared.append((name, key.typed(value), _descriptor(key, scenario)))

@@ -174,9 +174,9 @@ def help_text() -> str:
         "in real time. Parameters are ROS 2 parameters: -p NAME:=VALUE, or a params file "
         "keyed /**: (msg_configs/node.yaml). Units SI; read-only ones are fixed at start-up.",
         "Scenario overrides: -p scenario.KEY:=VALUE overrides KEY of the scenario file (e.g. "
-        "-p scenario.solver.ds:=0.02); a key not set keeps the file's value. Changing one at "
-        "run time lays the line out again. The keys (default: when neither file nor override "
-        "gives one):",
+        "-p scenario.solver.ds:=0.02); a key not set, or null, keeps the file's value. "
+        "Changing one at run time lays the line out again. The keys (default: when neither "
+        "file nor override gives one):",
     )
     usage, about, overrides = (textwrap.fill(p, HELP_WIDTH, subsequent_indent=indent)
                                for p, indent in zip(prose, ("    ", "", ""), strict=True))
@@ -236,18 +236,28 @@ def check_rerun_sink(text: str) -> SinkSpec:
         raise ParameterError("rerun_sink", str(exc)) from exc
 
 
+UNSET = "null"
+"""A ``scenario.<key>`` given as this leaves the scenario file's value: what ``ros2 param
+dump`` writes for an override never set (YAML null, which rcl reads as this string)."""
+
+
+def override_unset(value: Any) -> bool:
+    """Whether a ``scenario.<key>`` parameter's value sets nothing: unset (None) or UNSET."""
+    return value is None or value == UNSET
+
+
 def validate_settings(values: Mapping[str, Any]) -> Settings:
     """Settings from parameter values (name -> python value); raises :class:`ParameterError`.
 
     ``values`` holds the node's parameters (one left out takes its default) plus any
-    ``scenario.<key>`` overrides (None: not set), each checked on its own here (the scenario
-    as a whole is checked when it is loaded); unknown names are refused (a typo must not be
-    silently ignored).
+    ``scenario.<key>`` overrides (None or UNSET: not set), each checked on its own here (the
+    scenario as a whole is checked when it is loaded); unknown names are refused (a typo must
+    not be silently ignored).
     """
     overrides = {}
     for name, value in values.items():
         if name.startswith(SCENARIO_PREFIX):
-            if value is None:
+            if override_unset(value):
                 continue
             key = PARAMETER_KEYS.get(name)
             problem = None if key is None else key.problem(value)
