@@ -185,7 +185,7 @@ def help_text() -> str:
 
 
 HELP_WIDTH = 100
-"""Characters a line of ``--help``'s prose and tables (the tables' other columns allowing)."""
+"""Characters a line of ``--help``'s prose, the width of its tables (schema.table's)."""
 
 
 def default_scenario_file() -> Path:
