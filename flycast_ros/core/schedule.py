@@ -3,6 +3,7 @@ the live one, which goes coarse while the rod tip and the line are quiet."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -160,9 +161,12 @@ class LiveSchedule:
 
     def _tip_still(self, t: float, span: float, rod_tip: RodTipMotion) -> bool:
         """Whether the rod tip moves slower than quiet_tip_speed from ``t`` over ``span`` s."""
-        n = max(1, int(np.ceil(span / self.dt_fine - 1e-9)))
-        return all(float(np.hypot(*rod_tip.velocity(t + span * k / n))) < self.quiet_tip_speed
-                   for k in range(n + 1))  # fmt: skip
+        n = max(1, math.ceil(span / self.dt_fine - 1e-9))
+        for k in range(n + 1):  # scalar arithmetic: this runs before every live step
+            vx, vz = rod_tip.velocity(t + span * k / n)
+            if math.hypot(vx, vz) >= self.quiet_tip_speed:
+                return False
+        return True
 
     def propose(self, t: float, rod_tip: RodTipMotion) -> float:
         """Step size (s) for a step starting at ``t``."""

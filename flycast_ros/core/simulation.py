@@ -350,7 +350,7 @@ class Simulator:
             attempt = self._attempt(rod_tip, dt)
             result = attempt.result
             if attempt.velocity is not None:
-                turn = np.max(np.abs(result.y[:, THETA] - self.y[:, THETA]))
+                turn = np.abs(result.y[:, THETA] - self.y[:, THETA]).max()
                 outcome = StepOutcome(dt, result.iterations, attempt.theta_error,
                                       attempt.velocity_error,
                                       float(turn) / (attempt.scheme.fraction * dt))  # fmt: skip

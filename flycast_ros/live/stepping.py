@@ -91,7 +91,7 @@ def snapshot_is_finite(snap: LineSnapshot) -> bool:
     reduction an array rather than four calls, because the worker checks every new state.
     """
     arrays = (snap.s, snap.x, snap.z, snap.tension, snap.shear, snap.curvature, snap.rod_tip_force)
-    return math.isfinite(sum(float(np.sum(a)) for a in arrays))
+    return math.isfinite(sum(float(np.add.reduce(a, axis=None)) for a in arrays))
 
 
 class SimRodTip:
