@@ -52,6 +52,8 @@ Throughput: simulated s per s of stepping in the node's worker (/diagnostics) ov
 diagnostics periods wholly inside the input (the cast, as the offline runs step it; after
 the input the node goes on stepping a line that falls and chatters), over the same
 settings' offline cast (the mean of the runs before and after; their spread is the drift).
+Beside it, the share of those periods the worker spent stepping: the rest it waited for
+input (docs/performance.md: a burst of steps after a wait runs slower).
 
 Clock: ``time.monotonic()`` (CLOCK_MONOTONIC, one clock for all processes of a Linux
 machine), in the driver and in this process. DDS source timestamps are CLOCK_REALTIME; they
@@ -481,7 +483,7 @@ def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int, int]
     history = [(w, d["simulation"]) for w, d, _ in listener.history]
     inside = [k for k in range(1, len(history))
               if history[k - 1][0] >= sent[0] and history[k][0] <= sent[-1]]  # fmt: skip
-    rtf = inside_wall = rtf_min = cast_speed = None
+    rtf = inside_wall = rtf_min = cast_speed = stepping_share = None
     if inside:
         (w0, d0), (w1, d1) = history[inside[0] - 1], history[inside[-1]]
         inside_wall = w1 - w0
@@ -491,6 +493,7 @@ def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int, int]
         # the solver's own speed over the same periods: the cast, as the offline runs step it
         stepping = float(d1["compute_total"]) - float(d0["compute_total"])
         cast_speed = simulated / stepping if stepping > 0 else None
+        stepping_share = stepping / inside_wall  # the rest of the time it waits for input
     node_lag = [float(d["lag"]) for w, d in history if sent[0] < w <= sent[-1]]
     cpu_share = summarise_cpu(cpu, sent)
     m = re.search(r"skipped ([\d.]+) s of input, .*?(\d+) solver failures, (\d+) resets",
@@ -518,7 +521,7 @@ def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int, int]
         "non_finite_received": sum(listener.bad.values()),
         "line_points": int(sim["points"]),
         "solver_speed": float(sim["simulated_total"]) / compute if compute else None,
-        "cast_solver_speed": cast_speed,
+        "cast_solver_speed": cast_speed, "cast_stepping_share": stepping_share,
         "recording_ms_per_frame": (1e3 * float(sim["recording_total"]) / frames_logged
                                    if frames_logged else None),
         "node_cpu_share": cpu_share, "node_exit_summary": exit_summary,
@@ -529,6 +532,11 @@ def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int, int]
 def _num(x: float | None, fmt: str) -> str:
     """``x`` formatted, "n/a" when it could not be measured."""
     return "n/a" if x is None else format(x, fmt)
+
+
+def _pct(share: float | None) -> str:
+    """A share as a whole percentage, "n/a" when it could not be measured."""
+    return _num(None if share is None else 100 * share, ".0f")
 
 
 def _ms(seconds: float) -> str:
@@ -622,7 +630,8 @@ def table(s: dict[str, Any]) -> str:
          " the same settings' offline cast of the same input in this process (the mean of a"
          " run before and one after the node; their spread is the machine's drift)",
          f"**{_num(s['throughput_ratio'], '.3f')}** (node {_num(s['cast_solver_speed'], '.2f')}x"
-         f" in the cast, {_num(s['solver_speed'], '.2f')}x over the whole run;"
+         f" in the cast, stepping {_pct(s['cast_stepping_share'])} % of it;"
+         f" {_num(s['solver_speed'], '.2f')}x over the whole run;"
          f" offline {', '.join(f'{v:.2f}x' for v in s['offline_speed'])} real time)",
          f">= {THROUGHPUT_TARGET:g}", "n/a" if s["throughput_ratio"] is None else
          ("yes" if s["throughput_ratio"] >= THROUGHPUT_TARGET else "no")),
@@ -634,9 +643,7 @@ def table(s: dict[str, Any]) -> str:
          f"RSS <= {RSS_TARGET / 1e6:.0f} MB ({RSS_TARGET / mib:.0f} MiB)",
          "yes" if hwm <= RSS_TARGET else "no"),
         ("node and worker CPU during the cast; machine load",
-         f"node {_num(None if s['node_cpu_share'] is None else 100 * s['node_cpu_share'], '.0f')}"
-         " %, worker"
-         f" {_num(None if s['worker_cpu_share'] is None else 100 * s['worker_cpu_share'], '.0f')}"
+         f"node {_pct(s['node_cpu_share'])} %, worker {_pct(s['worker_cpu_share'])}"
          f" % of one core; 1-min load average {' -> '.join(s['load_average'])} ({os.cpu_count()}"
          " CPUs)", "", ""),
         ("rerun recording", f"{s['recording_frames']} line frames read back;"
