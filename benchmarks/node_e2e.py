@@ -52,8 +52,9 @@ Throughput: simulated s per s of stepping in the node's worker (/diagnostics) ov
 diagnostics periods wholly inside the input (the cast, as the offline runs step it; after
 the input the node goes on stepping a line that falls and chatters), over the same
 settings' offline cast (the mean of the runs before and after; their spread is the drift).
-Beside it, the share of those periods the worker spent stepping: the rest it waited for
-input (docs/performance.md: a burst of steps after a wait runs slower).
+Beside it, the share of those periods the worker spent stepping; the rest it waited for
+input or traded commands and states with the node (docs/performance.md: a burst of steps
+after a wait runs slower).
 
 Clock: ``time.monotonic()`` (CLOCK_MONOTONIC, one clock for all processes of a Linux
 machine), in the driver and in this process. DDS source timestamps are CLOCK_REALTIME; they
@@ -493,7 +494,7 @@ def summarise(inputs: dict[str, Any], received: list[tuple[float, int, int, int]
         # the solver's own speed over the same periods: the cast, as the offline runs step it
         stepping = float(d1["compute_total"]) - float(d0["compute_total"])
         cast_speed = simulated / stepping if stepping > 0 else None
-        stepping_share = stepping / inside_wall  # the rest of the time it waits for input
+        stepping_share = stepping / inside_wall  # the rest: waiting, trading with the node
     node_lag = [float(d["lag"]) for w, d in history if sent[0] < w <= sent[-1]]
     cpu_share = summarise_cpu(cpu, sent)
     m = re.search(r"skipped ([\d.]+) s of input, .*?(\d+) solver failures, (\d+) resets",

@@ -79,9 +79,9 @@ def status(live: LiveDriver, now: float, which: str = "simulation"):
 
 def test_warm_up_readies_the_scheme_of_the_scenario() -> None:
     """After warmed_up the kernels of the scenario's own time scheme are compiled (or loaded
-    from numba's cache), not only those of the first step from rest (backward Euler), so the
-    first real steps do not stall. Run in a fresh interpreter: here other tests have called
-    the kernels already."""
+    from numba's cache), not only those of the first step from rest (backward Euler), and so
+    is the positions' kernel of a state, so the first real steps and states do not stall.
+    Run in a fresh interpreter: here other tests have called the kernels already."""
     code = (
         "from flycast_ros.config.scenario import build_simulator, load_scenario\n"
         "from flycast_ros.core import time_scheme\n"
@@ -89,14 +89,17 @@ def test_warm_up_readies_the_scheme_of_the_scenario() -> None:
         f"s = load_scenario({str(default_scenario_file())!r}, {{'solver.time_scheme':"
         " 'generalized_alpha', 'line.length': 2.0, 'solver.ds': 0.1, 'schedule.type': 'fixed',"
         " 'schedule.dt': 0.005})\n"
-        "before = len(time_scheme._alpha_rates.signatures)\n"
+        "from flycast_ros.core.solvers import collocation\n"
+        "kernels = (time_scheme._alpha_rates, collocation.box_positions)\n"
+        "before = [len(k.signatures) for k in kernels]\n"
         "sim = warmed_up(build_simulator(s))\n"
-        "print(before, len(time_scheme._alpha_rates.signatures), sim.time)\n"
+        "print(*before, *(len(k.signatures) for k in kernels), sim.time)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True)  # fmt: skip
-    before, after, t = out.stdout.split()
-    assert (int(before), float(t)) == (0, 0.0) and int(after) >= 1
+    rates0, positions0, rates, positions, t = out.stdout.split()
+    assert (int(rates0), int(positions0), float(t)) == (0, 0, 0.0)
+    assert int(rates) >= 1 and int(positions) >= 1  # the states' positions ready too
 
 
 def test_follows_input_in_whole_steps_and_stamps_with_input_time() -> None:

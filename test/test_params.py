@@ -115,6 +115,12 @@ def test_scenario_keys_not_set_keep_the_files_values():
             assert node.scenario.get("solver.time_scheme") == "newmark"
             (refused,) = node.set_parameters([Parameter("scenario.solver.gamma", value=2)])
             assert not refused.successful and "scenario.solver.gamma" in refused.reason
+            # null at run time (ros2 param set ... null, or a loaded dump): the file's again
+            (ok,) = node.set_parameters([Parameter("scenario.solver.ds", value="null")])
+            assert ok.successful, ok.reason
+            assert node.scenario.get("solver.ds") == 0.01  # benchmark.yaml's, not 0.05
+            assert "solver.ds" not in node.settings.scenario_overrides
+            assert node.live.snapshot.s.size == BENCHMARK_POINTS  # the line laid out again
         finally:
             node.destroy_node()
 

@@ -4,6 +4,7 @@ the marker's bytes read back by rmw's deserialiser)."""
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -138,19 +139,27 @@ def test_wrench() -> None:
     assert (w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z) == (0.0, 0.0, 0.0)
 
 
+@pytest.mark.parametrize("field", ["s", "x", "z", "tension", "shear", "curvature",
+                                   "rod_tip_force"])  # fmt: skip
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_snapshot_is_finite_catches_any_published_field(field: str, bad: float) -> None:
+    snap = make_snapshot()
+    values = getattr(snap, field).copy()
+    values[1] = bad
+    assert not snapshot_is_finite(replace(snap, **{field: values}))
+
+
 def test_snapshot_is_finite() -> None:
     snap = make_snapshot()
     assert snapshot_is_finite(snap)
-    bad = snap.tension.copy()
-    bad[3] = math.nan
-    assert not snapshot_is_finite(replace(snap, tension=bad))
-    assert not snapshot_is_finite(replace(snap, rod_tip_force=np.array([math.inf, 0.0])))
     # infinities of both signs in one array, and in two arrays
     minus = snap.z.copy()
     minus[0] = -math.inf
     both = snap.x.copy()
     both[0], both[1] = math.inf, -math.inf
-    assert not snapshot_is_finite(replace(snap, x=both))
+    with warnings.catch_warnings():  # inf - inf is an answer here, not numpy's warning
+        warnings.simplefilter("error")
+        assert not snapshot_is_finite(replace(snap, x=both))
     plus = snap.x.copy()
     plus[0] = math.inf
     assert not snapshot_is_finite(replace(snap, x=plus, z=minus))

@@ -87,6 +87,27 @@ def _fly_position(ds: float, substep: float | None = None) -> np.ndarray:
     return np.array([snap.x[-1], snap.z[-1]])
 
 
+def test_step_within_takes_the_scheduled_step_whole_or_none():
+    """As the block solver's: the 1 ms step is taken whole once it ends by t_end (then the
+    same state as step's), else nothing is done."""
+    sc = _scenario(0.1)
+    model = build_model(sc)
+
+    def fresh():
+        return TensionSimulator(model, FixedSchedule(1e-3), initial_theta(sc, model.grid.s))
+
+    sim, twin = fresh(), fresh()
+    theta0 = sim.y[:, 0].copy()
+    assert sim.step_within(sc.rod_tip, 0.9e-3) is None
+    assert sim.time == 0.0
+    np.testing.assert_array_equal(sim.y[:, 0], theta0)
+    report = sim.step_within(sc.rod_tip, 1e-3)
+    assert report is not None and report.dt == pytest.approx(1e-3)
+    twin.step(sc.rod_tip)
+    assert sim.time == twin.time
+    np.testing.assert_array_equal(sim.y, twin.y)
+
+
 def test_angle_differences_converge_faster_than_second_order_in_ds():
     """Fourth-order differences: observed order above 3 in x and z over ds 0.02, 0.01,
     0.005 m (measured 3.3 and 3.3, still rising: 2.9 from 0.04 m, the straight start's

@@ -194,8 +194,12 @@ def nested_defaults(keys: Iterable[Key]) -> dict[str, Any]:
     return out
 
 
+TEXT_WIDTH = 100
+"""Characters a line of the plain-text help (``--help``): its prose and :func:`table`'s."""
+
+
 def table(keys: Iterable[Key], columns: Sequence[str], markdown: bool, name: str = "name",
-          width: int = 100) -> str:  # fmt: skip
+          width: int = TEXT_WIDTH) -> str:  # fmt: skip
     """The keys of ``columns`` among name (headed ``name``), type, default, unit, range,
     read-only and description: a GitHub markdown table, one row a key (names and defaults as
     code); or plain text within ``width`` characters a line, a key a paragraph: its name and
@@ -223,10 +227,11 @@ def table(keys: Iterable[Key], columns: Sequence[str], markdown: bool, name: str
     for k in keys:
         facts = [labels.get(c, "") + cells[c](k) if c != "read-only" else "read-only"
                  for c in columns if c not in ("name", "description") and cells[c](k)]  # fmt: skip
-        first = textwrap.fill(f"{k.name}  ({'; '.join(facts)})", width, subsequent_indent="    ")
+        first = textwrap.fill(f"{k.name}  ({'; '.join(facts)})", width, subsequent_indent=" " * 8,
+                              break_on_hyphens=False)  # fmt: skip
         about = ""
         if "description" in columns:
             about = textwrap.fill(k.description, width, initial_indent="    ",
-                                  subsequent_indent="    ")  # fmt: skip
+                                  subsequent_indent="    ", break_on_hyphens=False)  # fmt: skip
         paragraphs.append("\n".join(filter(None, (first, about))))
     return "\n".join(paragraphs)

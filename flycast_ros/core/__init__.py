@@ -170,10 +170,11 @@ def compile_kernels(
 
 
 def steps_at_rest(*simulators: Any, steps: int = 2) -> None:
-    """Take ``steps`` steps of each simulator with the rod tip held still: they call the
-    kernels of the simulator's solver, discretisation and time scheme (the first step from
-    rest is backward Euler, the second the scheme's own). The simulators are spent: build
-    fresh ones for work. A step that fails is not an error here (it has called the kernels)."""
+    """Take ``steps`` steps of each simulator with the rod tip held still, then a snapshot:
+    they call the kernels of the simulator's solver, discretisation (its positions too) and
+    time scheme (the first step from rest is backward Euler, the second the scheme's own).
+    The simulators are spent: build fresh ones for work, or reset them. A step that fails is
+    not an error here (it has called the kernels)."""
     from flycast_ros.core.rod_tip import HeldStill
     from flycast_ros.core.simulation import SolverFailure
 
@@ -183,3 +184,4 @@ def steps_at_rest(*simulators: Any, steps: int = 2) -> None:
                 sim.step(HeldStill(), None)
         except SolverFailure:
             pass
+        sim.snapshot()

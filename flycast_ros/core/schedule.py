@@ -164,7 +164,7 @@ class LiveSchedule:
         n = max(1, math.ceil(span / self.dt_fine - 1e-9))
         for k in range(n + 1):  # scalar arithmetic: this runs before every live step
             vx, vz = rod_tip.velocity(t + span * k / n)
-            if math.hypot(vx, vz) >= self.quiet_tip_speed:
+            if not math.hypot(vx, vz) < self.quiet_tip_speed:  # a NaN moves
                 return False
         return True
 

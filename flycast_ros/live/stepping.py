@@ -48,8 +48,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from flycast_ros.core.rod_tip import HeldStill
-from flycast_ros.core.simulation import LineSnapshot, Simulator, SolverFailure
+from flycast_ros.core import steps_at_rest
+from flycast_ros.core.simulation import LineSnapshot, Simulator
 from flycast_ros.live.tip_input import DEFAULT_CAPACITY, RodTipInput
 
 HOLD_RAMP = 0.05
@@ -70,15 +70,11 @@ class Logger(Protocol):
 
 
 def warmed_up(sim: Simulator) -> Simulator:
-    """``sim`` after two steps at rest and a reset, so that lazy imports and first-call costs
-    (numba loading or compiling its kernels) do not stall the first real steps. Two: the
-    first step from rest is backward Euler, the second the scenario's own scheme."""
-    try:
-        for _ in range(2):
-            sim.step(HeldStill(), None)
-    except SolverFailure:
-        pass
-    sim.snapshot()  # its positions' kernel too
+    """``sim`` after two steps at rest, a snapshot and a reset (:func:`~flycast_ros.core.
+    steps_at_rest`), so that lazy imports and first-call costs (numba loading or compiling
+    its kernels) do not stall the first real steps or states. Two: the first step from rest
+    is backward Euler, the second the scenario's own scheme."""
+    steps_at_rest(sim)
     sim.reset()
     return sim
 
@@ -91,7 +87,8 @@ def snapshot_is_finite(snap: LineSnapshot) -> bool:
     reduction an array rather than four calls, because the worker checks every new state.
     """
     arrays = (snap.s, snap.x, snap.z, snap.tension, snap.shear, snap.curvature, snap.rod_tip_force)
-    return math.isfinite(sum(float(np.add.reduce(a, axis=None)) for a in arrays))
+    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf is the answer, not a fault
+        return math.isfinite(sum(float(np.add.reduce(a, axis=None)) for a in arrays))
 
 
 class SimRodTip:

@@ -135,7 +135,7 @@ def _descriptor(key: Key, scenario: bool) -> ParameterDescriptor:
     ``additional_constraints`` and refused by the node's validation), read-only. A scenario
     override (``scenario``) is dynamically typed: unset (None) until given."""
     unit = f"; unit: {key.unit}" if key.unit else ""
-    meaning = (f"overrides {key.name} of the scenario file (unset: the file's value): "
+    meaning = (f"overrides {key.name} of the scenario file (unset or null: the file's value): "
                if scenario else "")  # fmt: skip
     descriptor = ParameterDescriptor(
         description=f"{meaning}{key.description} ({key.type_name}{unit})",

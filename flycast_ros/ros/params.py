@@ -7,7 +7,8 @@ invalid value stops the node with a message naming the parameter) and for every 
 change (refused with the reason; the previous settings stay). Any ``scenario.<key>``
 parameter overrides that key of the scenario file, e.g. ``scenario.solver.ds``, described
 from the scenario's schema (:data:`~flycast_ros.config.scenario.SCENARIO_KEYS`); a key not
-set keeps the file's value, and a changed scenario rebuilds the line. Units SI.
+set, or set to null (:data:`UNSET`), keeps the file's value (so an override cannot make a key
+null), and a changed scenario rebuilds the line. Units SI.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from flycast_ros.config.scenario import (
     load_scenario,
     scenario_keys_table,
 )
-from flycast_ros.config.schema import Key, core_default, table
+from flycast_ros.config.schema import TEXT_WIDTH, Key, core_default, table
 from flycast_ros.live.tip_input import DEFAULT_CAPACITY, DEFAULT_MAX_SPEED, AxisMap, RodTipInput
 from flycast_ros.viz.colours import TENSION_FULL_SCALE
 
@@ -174,18 +175,15 @@ def help_text() -> str:
         "in real time. Parameters are ROS 2 parameters: -p NAME:=VALUE, or a params file "
         "keyed /**: (msg_configs/node.yaml). Units SI; read-only ones are fixed at start-up.",
         "Scenario overrides: -p scenario.KEY:=VALUE overrides KEY of the scenario file (e.g. "
-        "-p scenario.solver.ds:=0.02); a key not set, or null, keeps the file's value. "
-        "Changing one at run time lays the line out again. The keys (default: when neither "
-        "file nor override gives one):",
+        "-p scenario.solver.ds:=0.02); a key not set, or null, keeps the file's value (an "
+        "override cannot make a key null). Changing one at run time lays the line out again. "
+        "The keys (default: when neither file nor override gives one):",
     )
-    usage, about, overrides = (textwrap.fill(p, HELP_WIDTH, subsequent_indent=indent)
+    usage, about, overrides = (textwrap.fill(p, TEXT_WIDTH, subsequent_indent=indent,
+                                             break_on_hyphens=False)
                                for p, indent in zip(prose, ("    ", "", ""), strict=True))
     return "\n\n".join((usage, about, node_parameters_table(markdown=False), overrides,
                         scenario_keys_table(markdown=False)))  # fmt: skip
-
-
-HELP_WIDTH = 100
-"""Characters a line of ``--help``'s prose, the width of its tables (schema.table's)."""
 
 
 def default_scenario_file() -> Path:

@@ -243,7 +243,7 @@ class Box(_Collocation):
         angles theta [n] (rad) and the intervals' lengths h [n-1] (m): X_j+1 = X_j + h_j
         a1(mean theta), which keeps every chord exactly h_j long."""
         out = np.empty((theta.shape[0], 2))
-        box_positions(theta, h, out)
+        box_positions(np.ascontiguousarray(theta), np.ascontiguousarray(h), out)  # one signature
         return out
 
 
@@ -267,7 +267,7 @@ class HermiteSimpson(_Collocation):
         scheme's order: dX/ds = a1(theta) by Simpson's rule node to node and the cubic Hermite
         midpoint."""
         out = np.empty((theta.shape[0], 2))
-        simpson_positions(theta, h, out)
+        simpson_positions(np.ascontiguousarray(theta), np.ascontiguousarray(h), out)
         return out
 
 

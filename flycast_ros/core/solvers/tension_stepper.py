@@ -322,7 +322,8 @@ class TensionSimulator:
 
     def step_within(self, rod_tip: RodTipMotion, t_end: float) -> StepReport | None:
         """Take the next scheduled step whole if it ends by ``t_end`` (s, to 1e-9 s); else
-        None, and nothing is done (:meth:`Simulator.step_within`)."""
+        None, and nothing is done (:meth:`Simulator.step_within`; here the schedule is asked
+        twice, in :meth:`next_dt` and in :meth:`step`)."""
         if self.time + self.next_dt(rod_tip) > t_end + 1e-9:
             return None
         return self.step(rod_tip)
