@@ -316,18 +316,6 @@ class TensionSimulator:
         velocity = np.stack((self._out[OUT_VX], self._out[OUT_VZ]), axis=-1)
         return _Level(self._theta.copy(), self._omega.copy(), self._theta_tt.copy(), velocity)
 
-    def next_dt(self, rod_tip: RodTipMotion) -> float:
-        """Size (s) of the scheduled step the simulator would take next."""
-        return min(float(self.schedule.propose(self.time, rod_tip)), self._step_cap)
-
-    def step_within(self, rod_tip: RodTipMotion, t_end: float) -> StepReport | None:
-        """Take the next scheduled step whole if it ends by ``t_end`` (s, to 1e-9 s); else
-        None, and nothing is done (:meth:`Simulator.step_within`; here the schedule is asked
-        twice, in :meth:`next_dt` and in :meth:`step`)."""
-        if self.time + self.next_dt(rod_tip) > t_end + 1e-9:
-            return None
-        return self.step(rod_tip)
-
     def step(self, rod_tip: RodTipMotion, t_max: float | None = None) -> StepReport:
         """Take one scheduled step, not past ``t_max`` (s), landing on it as
         :meth:`Simulator.step` does, in substeps; retried in more of them if the tension
@@ -335,7 +323,10 @@ class TensionSimulator:
         each)."""
         if t_max is not None and self.reached(t_max):
             raise ValueError(f"no time left to step: t={self.time}, t_max={t_max}")
-        proposed = self.schedule.propose(self.time, rod_tip)
+        return self._step(rod_tip, self.schedule.propose(self.time, rod_tip), t_max)
+
+    def _step(self, rod_tip: RodTipMotion, proposed: float, t_max: float | None) -> StepReport:
+        """:meth:`step` from the schedule's ``proposed`` size (s) at the current time."""
         dt, end = self._fit(min(proposed, self._step_cap), t_max)
         tip = np.empty((3, 2))
         tip[0] = self._tip_velocity
@@ -365,11 +356,14 @@ class TensionSimulator:
         self.last_dt, self.last_iterations = dt, substeps
         return StepReport(self.time, dt, substeps, retries, 0.0, 0.0, 0)
 
-    # The Simulator's own: they read only step(), time, y, positions(), end_velocities(),
-    # model, last_dt and last_iterations, which this class has in the same sense.
+    # The Simulator's own: they read only step(), _step(), schedule, _step_cap, time, y,
+    # positions(), end_velocities(), model, last_dt and last_iterations, which this class
+    # has in the same sense.
     reached = Simulator.reached
     _fit = Simulator._fit
     advance_to = Simulator.advance_to
+    next_dt = Simulator.next_dt
+    step_within = Simulator.step_within
     snapshot = Simulator.snapshot
 
     def positions(self) -> np.ndarray:
